@@ -1,0 +1,44 @@
+# Jupyter Book 1.x configuration (Sphinx based). Build with scripts/book.sh.
+title: "Facial Animation Retargeting with Recurrent Neural Networks: an executable reproduction"
+author: "The retarget_lib authors"
+copyright: "2026"
+logo: ""
+only_build_toc_files: true
+exclude_patterns:
+  - .venv
+  - .venv/**
+  - src
+  - tests
+  - benchmarks
+  - scripts
+  - _build
+  - "**/.ipynb_checkpoints"
+  - README.md
+
+execute:
+  # Chapters are stored with their outputs (scripts/execute.sh writes them with
+  # the `book` profile); the build only renders them, so it is fast and the
+  # pages show exactly what nbval checked.
+  execute_notebooks: "off"
+
+parse:
+  myst_enable_extensions:
+    - dollarmath
+    - amsmath
+    - colon_fence
+    - deflist
+
+bibtex_bibfiles:
+  - book/references.bib
+
+sphinx:
+  extra_extensions:
+    - sphinx_exercise
+  config:
+    # Solutions are collapsed dropdowns (":class: dropdown" on each); set
+    # hide_solutions to true to leave them out of the built book entirely.
+    hide_solutions: false
+    bibtex_reference_style: author_year
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    html_show_copyright: false
+    nb_merge_streams: true

@@ -1,0 +1,9 @@
+# Table of contents: the chapters follow the thesis's sections.
+format: jb-book
+root: book/intro
+parts:
+  - caption: "Data (thesis section 4)"
+    numbered: true
+    chapters:
+      - file: book/data
+      - file: book/preprocessing

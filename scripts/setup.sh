@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# Set-up shared by the README's two commands (scripts/book.sh, scripts/test.sh).
+# Idempotent: a second run with an unchanged pyproject.toml does nothing but checks.
+#
+#  1. Python 3.11 (3.12 also works) and a virtual environment in .venv
+#     (RETARGET_VENV overrides the place). On Debian, python3-venv is installed
+#     through apt when the venv module is missing and apt can run.
+#  2. The packages of pyproject.toml, the library installed editable.
+#  3. pyrender with --no-deps. Its only release (0.1.45) pins PyOpenGL==3.1.0,
+#     which lacks OSMesaCreateContextAttribs, so OSMesa contexts fail; pip cannot
+#     override a dependency's pin, so pyrender goes in without its dependencies
+#     and pyproject.toml lists what it really needs (PyOpenGL 3.1.10, which
+#     renders through both OSMesa and EGL). numpy 2 removed np.infty, which
+#     pyrender still uses; retarget_lib.render restores the alias before import.
+#  4. Debian's libosmesa6 (software OpenGL without a display) through apt when
+#     it is missing; where apt cannot run, a message says what to install and
+#     rendering falls back to EGL on Mesa (llvmpipe) if that is present.
+#  5. A smoke test that renders one frame offscreen and says which platform did.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+VENV=${RETARGET_VENV:-$ROOT/.venv}
+STAMP=$VENV/.retarget-setup-stamp
+
+say() { printf '[setup] %s\n' "$*" >&2; }
+
+as_root() {
+    # Run a command as root: directly when we are root, through sudo without a
+    # password prompt otherwise. Returns 1 when neither is possible.
+    if [ "$(id -u)" -eq 0 ]; then "$@"
+    elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then sudo "$@"
+    else return 1
+    fi
+}
+
+APT_UPDATED=0
+apt_install() {
+    command -v apt-get >/dev/null 2>&1 || return 1
+    if [ "$APT_UPDATED" -eq 0 ]; then
+        as_root env DEBIAN_FRONTEND=noninteractive apt-get update -qq >/dev/null || return 1
+        APT_UPDATED=1
+    fi
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" >/dev/null
+}
+
+find_python() {
+    for cand in ${PYTHON:-} python3.11 python3.12 python3; do
+        if command -v "$cand" >/dev/null 2>&1 &&
+            "$cand" -c 'import sys; sys.exit(not ((3, 11) <= sys.version_info[:2] <= (3, 12)))' 2>/dev/null; then
+            echo "$cand"; return 0
+        fi
+    done
+    return 1
+}
+
+have_lib() { ldconfig -p 2>/dev/null | grep -q "$1" || [ -n "$(find /usr/lib /usr/local/lib /lib -name "$1*" -print -quit 2>/dev/null)" ]; }
+
+# --- 1. Python and the virtual environment ---------------------------------
+if [ ! -x "$VENV/bin/python" ]; then
+    PY=$(find_python) || { say "Python 3.11 or 3.12 is needed (Debian 12: apt-get install python3)"; exit 1; }
+    if ! "$PY" -c 'import ensurepip, venv' 2>/dev/null; then
+        say "the venv module is missing; installing Debian's python3-venv"
+        apt_install python3-venv || { say "cannot run apt; install python3-venv by hand"; exit 1; }
+    fi
+    say "creating $VENV with $PY"
+    "$PY" -m venv "$VENV"
+fi
+
+# --- 2 and 3. Packages ------------------------------------------------------
+want=$(cat "$ROOT/pyproject.toml" "$ROOT/scripts/setup.sh" | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
+    say "installing packages into $VENV (a few minutes the first time)"
+    "$VENV/bin/python" -m pip install -q --upgrade pip
+    "$VENV/bin/python" -m pip install -q -e "$ROOT[book,test]"
+    nodeps=$("$VENV/bin/python" - "$ROOT/pyproject.toml" <<'PY'
+import sys, tomllib
+with open(sys.argv[1], "rb") as f:
+    print(" ".join(tomllib.load(f)["tool"]["retarget_lib"]["install-without-deps"]))
+PY
+)
+    # shellcheck disable=SC2086
+    "$VENV/bin/python" -m pip install -q --no-deps $nodeps
+    # pip check flags the PyOpenGL pin that step 3 deliberately ignores; show anything else.
+    problems=$("$VENV/bin/python" -m pip check 2>&1 | grep -v -i -e '^pyrender .*pyopengl' -e '^No broken' || true)
+    [ -z "$problems" ] || say "pip check: $problems"
+    echo "$want" >"$STAMP"
+fi
+
+# --- 4. OSMesa ---------------------------------------------------------------
+if ! have_lib libOSMesa.so; then
+    say "libOSMesa is missing; installing Debian's libosmesa6 (and libgl1, which pyrender's import needs)"
+    if ! apt_install libosmesa6 libgl1; then
+        say "could not run apt-get as root: install 'libosmesa6' and 'libgl1' (sudo apt-get install libosmesa6 libgl1)."
+        say "Trying EGL on Mesa instead (Debian packages libegl1 libegl-mesa0 libgl1-mesa-dri)."
+    fi
+fi
+
+# --- 5. Smoke test of the renderer --------------------------------------------
+"$VENV/bin/python" -m retarget_lib.render --check >&2

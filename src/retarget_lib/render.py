@@ -1,0 +1,145 @@
+"""Offscreen OpenGL rendering through pyrender, without a display.
+
+Which OpenGL platform PyOpenGL uses is fixed by ``PYOPENGL_PLATFORM`` at the
+moment OpenGL is first imported, so :func:`select_platform` must run before
+anything imports ``OpenGL`` or ``pyrender``; :func:`import_pyrender` does both
+in the right order. The order of preference:
+
+1. ``osmesa``: Mesa's software rasteriser (Debian package ``libosmesa6``).
+   Works everywhere, needs nothing but the library.
+2. ``egl``: EGL on Mesa (llvmpipe when there is no GPU; packages ``libegl1``,
+   ``libegl-mesa0``, ``libgl1-mesa-dri``). Mesa 25.1 dropped OSMesa upstream,
+   so on newer systems this is what keeps rendering working.
+
+An explicit ``PYOPENGL_PLATFORM`` in the environment is respected.
+
+Two incompatibilities of pyrender 0.1.45 are handled here and in the set-up:
+it pins PyOpenGL 3.1.0, whose OSMesa binding lacks
+``OSMesaCreateContextAttribs`` (the set-up installs pyrender without its
+dependencies, next to PyOpenGL 3.1.10), and it uses ``np.infty``, which numpy 2
+removed (restored below as an alias of ``np.inf`` before pyrender loads).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes.util
+import os
+import sys
+from types import ModuleType
+
+import numpy as np
+
+PLATFORMS = ("osmesa", "egl")
+_LIBRARY = {"osmesa": "OSMesa", "egl": "EGL"}
+_PACKAGES = {"osmesa": "libosmesa6 libgl1", "egl": "libegl1 libegl-mesa0 libgl1-mesa-dri"}
+
+
+class RenderUnavailableError(RuntimeError):
+    """No offscreen OpenGL platform can be used on this machine."""
+
+
+def available_platforms() -> list[str]:
+    """The offscreen platforms whose system library can be found, in order of preference."""
+    return [p for p in PLATFORMS if ctypes.util.find_library(_LIBRARY[p])]
+
+
+def select_platform(preferred: str | None = None) -> str:
+    """Choose the OpenGL platform and set ``PYOPENGL_PLATFORM`` accordingly.
+
+    Args:
+        preferred: ``"osmesa"`` or ``"egl"`` to insist on one; ``None`` takes
+            ``PYOPENGL_PLATFORM`` if set, else the first available of ``PLATFORMS``.
+
+    Raises:
+        RenderUnavailableError: when the platform's library is missing (the
+            message names the Debian packages), or OpenGL was already imported
+            with another platform.
+    """
+    chosen = preferred or os.environ.get("PYOPENGL_PLATFORM")
+    if chosen is None:
+        found = available_platforms()
+        if not found:
+            raise RenderUnavailableError(
+                "no offscreen OpenGL library found: install Debian's libosmesa6 "
+                f"({_PACKAGES['osmesa']}) or, for EGL, {_PACKAGES['egl']}"
+            )
+        chosen = found[0]
+    if chosen not in PLATFORMS:
+        raise RenderUnavailableError(f"platform must be one of {PLATFORMS}, got {chosen!r}")
+    if not ctypes.util.find_library(_LIBRARY[chosen]):
+        raise RenderUnavailableError(
+            f"{chosen} was asked for but lib{_LIBRARY[chosen]} is missing: "
+            f"install the Debian package(s) {_PACKAGES[chosen]}"
+        )
+    if "OpenGL" in sys.modules and os.environ.get("PYOPENGL_PLATFORM") != chosen:
+        raise RenderUnavailableError(
+            f"OpenGL was imported before the platform was chosen (it uses "
+            f"{os.environ.get('PYOPENGL_PLATFORM')!r}, {chosen!r} asked for): call "
+            "select_platform() before importing OpenGL or pyrender"
+        )
+    os.environ["PYOPENGL_PLATFORM"] = chosen
+    return chosen
+
+
+def import_pyrender(preferred: str | None = None) -> ModuleType:
+    """Select the platform, make numpy 2 acceptable to pyrender, and import it."""
+    select_platform(preferred)
+    if not hasattr(np, "infty"):
+        np.infty = np.inf  # type: ignore[attr-defined]  # noqa: NPY201 (pyrender needs it)
+    import pyrender
+
+    return pyrender
+
+
+def check(size: tuple[int, int] = (64, 48)) -> tuple[str, np.ndarray]:
+    """Render a lit box offscreen and return the platform used and the image.
+
+    Raises ``RenderUnavailableError`` (with the packages to install) when the
+    image comes back empty or no context can be made.
+    """
+    pyrender = import_pyrender()
+    import trimesh
+
+    scene = pyrender.Scene(bg_color=[0, 0, 0, 1], ambient_light=[0.3, 0.3, 0.3])
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    scene.add(pyrender.Mesh.from_trimesh(box, smooth=False))
+    pose = np.eye(4)
+    pose[2, 3] = 3.0
+    scene.add(pyrender.PerspectiveCamera(yfov=np.pi / 3), pose=pose)
+    scene.add(pyrender.DirectionalLight(intensity=3.0), pose=pose)
+    platform = os.environ["PYOPENGL_PLATFORM"]
+    try:
+        renderer = pyrender.OffscreenRenderer(*size)
+        colour, _ = renderer.render(scene)
+        renderer.delete()
+    except Exception as exc:
+        raise RenderUnavailableError(
+            f"offscreen rendering with {platform} failed ({type(exc).__name__}: {exc}); "
+            f"check the Debian package(s) {_PACKAGES[platform]}"
+        ) from exc
+    if colour.shape != (size[1], size[0], 3) or int(colour.max()) == 0:
+        raise RenderUnavailableError(f"offscreen rendering with {platform} gave an empty image")
+    return platform, colour
+
+
+def _main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Offscreen rendering check.")
+    parser.add_argument("--check", action="store_true", help="render one frame and report")
+    args = parser.parse_args(argv)
+    if not args.check:
+        parser.print_help()
+        return 2
+    try:
+        platform, image = check()
+    except RenderUnavailableError as exc:
+        print(f"renderer: NOT working: {exc}", file=sys.stderr)
+        return 1
+    print(
+        f"renderer: pyrender offscreen works through {platform} ({image.shape[1]}x{image.shape[0]})"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

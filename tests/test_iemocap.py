@@ -1,0 +1,297 @@
+"""Reading and writing IEMOCAP files: round trips, variants and clear errors."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from retarget_lib.errors import FormatError
+from retarget_lib.iemocap import (
+    Mocap,
+    Turn,
+    label_frames,
+    open_session,
+    read_emo_evaluation,
+    read_mocap,
+    write_emo_evaluation,
+    write_mocap,
+)
+from retarget_lib.markers import COORD_LABELS, MARKERS
+
+
+def _mocap(t: int = 50, seed: int = 0) -> Mocap:
+    rng = np.random.default_rng(seed)
+    xyz = rng.normal(0.0, 40.0, size=(t, 55, 3))
+    xyz[rng.random((t, 55)) < 0.05] = np.nan
+    return Mocap(frame=np.arange(1, t + 1), time=np.arange(t) / 120.0 + 0.5, xyz=xyz)
+
+
+def _file(
+    tmp_path: Path, rows: list[str], head1: str | None = None, head2: str | None = None
+) -> Path:
+    head1 = head1 if head1 is not None else "Frame# Time " + " ".join(MARKERS)
+    head2 = head2 if head2 is not None else " ".join(COORD_LABELS)
+    path = tmp_path / "Ses01F_impro01.txt"
+    path.write_text("\n".join([head1, head2, *rows]) + "\n")
+    return path
+
+
+def _row(frame: int = 1, value: str = "1.5") -> str:
+    return f"{frame} {frame / 120:.5f} " + " ".join([value] * 165)
+
+
+def test_round_trip_is_exact(tmp_path):
+    m = _mocap()
+    back = read_mocap(write_mocap(tmp_path / "a.txt", m))
+    np.testing.assert_array_equal(back.frame, m.frame)
+    np.testing.assert_array_equal(back.time, m.time)
+    np.testing.assert_array_equal(back.xyz, m.xyz)  # NaN compare equal in assert_array_equal
+    assert back.names == MARKERS and back.fps == 120.0 and back.source == tmp_path / "a.txt"
+
+
+def test_round_trip_with_decimals(tmp_path):
+    m = _mocap()
+    back = read_mocap(write_mocap(tmp_path / "a.txt", m, decimals=4))
+    np.testing.assert_allclose(back.xyz, m.xyz, atol=0.5e-4, rtol=0)
+    assert np.array_equal(np.isnan(back.xyz), np.isnan(m.xyz))
+
+
+def test_written_file_has_iemocap_layout(tmp_path):
+    path = write_mocap(tmp_path / "a.txt", _mocap(3), decimals=3)
+    lines = path.read_text().splitlines()
+    assert lines[0].split()[:3] == ["Frame#", "Time", "CH1"] and len(lines[0].split()) == 57
+    assert lines[1].split() == list(COORD_LABELS)
+    assert all(len(line.split()) == 167 for line in lines[2:])
+    assert "NaN" in path.read_text() or not np.isnan(_mocap(3).xyz).any()
+
+
+def test_crlf_trailing_blanks_and_spelling_variants(tmp_path):
+    names = " ".join(MARKERS).replace("Mou", "MOU").replace("LBRO1", "LBR01") + " "
+    rows = [_row(1) + "  ", _row(2).replace(" 1.5 ", " NaN ", 1)]
+    path = tmp_path / "v.txt"
+    path.write_bytes(
+        "\r\n".join([f"Frame# Time {names}", " ".join(COORD_LABELS) + " ", *rows, ""]).encode()
+    )
+    m = read_mocap(path)
+    assert m.names == MARKERS and m.xyz.shape == (2, 55, 3)
+    assert np.isnan(m.xyz[1, 0, 0]) and m.xyz[0, 0, 0] == 1.5
+
+
+def test_columns_in_another_order_are_reordered(tmp_path):
+    m = _mocap(4)
+    path = write_mocap(tmp_path / "a.txt", m)
+    lines = path.read_text().splitlines()
+    # swap CH1 and CH2 (columns 3..5 and 6..8) in every line consistently
+    head = lines[0].split()
+    head[2], head[3] = head[3], head[2]
+    labels = lines[1].split()
+    labels[0:3], labels[3:6] = labels[3:6], labels[0:3]
+    body = []
+    for line in lines[2:]:
+        tok = line.split()
+        tok[2:5], tok[5:8] = tok[5:8], tok[2:5]
+        body.append(" ".join(tok))
+    path.write_text("\n".join([" ".join(head), " ".join(labels), *body]) + "\n")
+    np.testing.assert_array_equal(read_mocap(path).xyz, m.xyz)
+
+
+@pytest.mark.parametrize(
+    ("rows", "line", "needle"),
+    [
+        ([_row(1), _row(2)[:-10]], 4, "truncated row"),
+        ([_row(1), _row(2) + " 3.0"], 4, "too many values"),
+        ([_row(1), _row(2).replace(" 1.5 ", " 1.5x ", 1)], 4, "'1.5x' is not a number or NaN"),
+        ([_row(1), _row(2).replace(" 1.5 ", " -- ", 3)], 4, "'--' is not a number or NaN"),
+        (["NaN 0.1 " + " ".join(["1"] * 165)], 3, "is not a frame number"),
+        ([_row(2), _row(1)], 4, "frame numbers must increase"),
+        ([_row(1), _row(2).replace(" 1.5 ", " inf ", 1)], 4, "infinite value"),
+    ],
+)
+def test_bad_rows_name_file_line_and_expectation(tmp_path, rows, line, needle):
+    path = _file(tmp_path, rows)
+    with pytest.raises(FormatError) as info:
+        read_mocap(path)
+    assert info.value.line == line, str(info.value)
+    assert needle in str(info.value)
+    assert str(path) in str(info.value) and f"line {line}" in str(info.value)
+    assert isinstance(info.value, ValueError)
+
+
+def test_blank_lines_are_counted_in_error_line_numbers(tmp_path):
+    path = _file(tmp_path, [_row(1), "", _row(3), _row(2)])
+    with pytest.raises(FormatError, match="line 6: frame numbers must increase"):
+        read_mocap(path)
+
+
+@pytest.mark.parametrize(
+    ("head1", "head2", "line", "needle"),
+    [
+        ("X01 Y01 Z01", None, 1, "missing or foreign header"),
+        ("Frame# Time CH1 CH2", None, 1, "header names 2 markers"),
+        (
+            "Frame# Time " + " ".join(MARKERS).replace("CH2", "CH9"),
+            None,
+            1,
+            "unknown marker name 'CH9'",
+        ),
+        ("Frame# Time " + " ".join(MARKERS).replace("CH2", "CH1"), None, 1, "repeated"),
+        (None, " ".join(COORD_LABELS[:-1]), 2, "coordinate labels"),
+        (None, " ".join(COORD_LABELS).replace("X02", "X99"), 2, "'X99', expected 'X02'"),
+    ],
+)
+def test_bad_headers(tmp_path, head1, head2, line, needle):
+    path = _file(tmp_path, [_row(1)], head1=head1, head2=head2)
+    with pytest.raises(FormatError) as info:
+        read_mocap(path)
+    assert info.value.line == line and needle in str(info.value)
+
+
+def test_empty_file(tmp_path):
+    path = tmp_path / "e.txt"
+    path.write_text("  \n")
+    with pytest.raises(FormatError, match="empty file"):
+        read_mocap(path)
+
+
+def test_header_only_file_has_no_frames(tmp_path):
+    m = read_mocap(_file(tmp_path, []))
+    assert len(m) == 0 and m.xyz.shape == (0, 55, 3)
+
+
+def test_mocap_validates_shapes():
+    with pytest.raises(ValueError, match=r"xyz must have shape"):
+        Mocap(np.arange(3), np.zeros(3), np.zeros((3, 53, 3)))
+    with pytest.raises(ValueError, match="frame and time"):
+        Mocap(np.arange(3), np.zeros(2), np.zeros((3, 55, 3)))
+    m = _mocap(10)
+    assert m.face.shape == (10, 53, 3) and len(m.take(slice(2, 5))) == 3
+
+
+EMO = (
+    "% [START_TIME - END_TIME] TURN_NAME EMOTION [V, A, D]\n\n"
+    "[6.2901 - 8.2357]\tSes01F_impro01_F000\tneu\t[2.5000, 2.5000, 2.5000]\n"
+    "C-E2:\tNeutral;\t()\n"
+    "A-E3:\tval 3; act 2; dom  2;\t()\n\n"
+    "[10.0100 - 11.3925]\tSes01F_impro01_M000\tang\t[1.5000, 3.5000, 4.0000]\n"
+    "C-E1:\tAnger;\t()\n\n"
+    "[11.0000 - 12.5000]\tSes01F_impro01_F001\texc\t[4.0000, 4.0000, 3.0000]\n"
+)
+
+
+def test_read_emo_evaluation(tmp_path):
+    path = tmp_path / "emo.txt"
+    path.write_text(EMO.replace("\n", "\r\n"))
+    turns = read_emo_evaluation(path)
+    assert [t.label for t in turns] == ["neu", "ang", "exc"]
+    t = turns[0]
+    assert (t.start, t.end, t.name) == (6.2901, 8.2357, "Ses01F_impro01_F000")
+    assert (t.valence, t.arousal, t.dominance) == (2.5, 2.5, 2.5)
+    assert t.votes == ("C-E2:\tNeutral;\t()", "A-E3:\tval 3; act 2; dom  2;\t()")
+    assert t.speaker == "F" and turns[1].speaker == "M"
+    back = read_emo_evaluation(write_emo_evaluation(tmp_path / "b.txt", turns))
+    assert back == turns
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "needle"),
+    [
+        ("[6.2901 - 8.2357] Ses01F_impro01_F000 neu [2.5, 2.5, 2.5]\n", 1, "does not match"),
+        ("[6.29 - 8.23]\tSes01F_F000\tneu\t[2.5000, 2.5000]\n", 1, "does not match"),
+        ("[8.2901 - 6.2357]\tS_F000\tneu\t[2.5000, 2.5000, 2.5000]\n", 1, "ends"),
+        ("C-E2:\tNeutral;\t()\n", 1, "before any turn line"),
+        (
+            "[6.2901 - 8.2357]\tS_F000\tneu\t[2.5000, 2.5000, 2.5000]\nhello there\n",
+            2,
+            "expected a turn line",
+        ),
+    ],
+)
+def test_bad_emo_lines(tmp_path, text, line, needle):
+    path = tmp_path / "emo.txt"
+    path.write_text(text)
+    with pytest.raises(FormatError) as info:
+        read_emo_evaluation(path)
+    assert info.value.line == line and needle in str(info.value) and str(path) in str(info.value)
+
+
+def test_emo_without_turns_or_empty(tmp_path):
+    path = tmp_path / "emo.txt"
+    path.write_text("% header only\n")
+    with pytest.raises(FormatError, match="no turn lines"):
+        read_emo_evaluation(path)
+    path.write_text("")
+    with pytest.raises(FormatError, match="empty file"):
+        read_emo_evaluation(path)
+
+
+def _turn(start, end, label, name="S_F000"):
+    return Turn(start, end, name, label, 3.0, 3.0, 3.0)
+
+
+def test_label_frames():
+    time = np.arange(0, 10, 0.5)
+    turns = [_turn(1.0, 2.0, "ang"), _turn(3.0, 4.0, "exc", "S_M000"), _turn(5.0, 6.0, "sad")]
+    labels = label_frames(time, turns)
+    assert labels[time == 1.5][0] == "angry" and labels[time == 2.0][0] == "angry"
+    assert labels[time == 3.5][0] == "other"  # exc is not happy by default
+    assert labels[time == 0.5][0] == "other"  # outside every turn
+    assert label_frames(time, turns, merge_excited=True)[time == 3.5][0] == "happy"
+    only_f = label_frames(time, turns, speaker="F", merge_excited=True)
+    assert only_f[time == 3.5][0] == "other"
+    with pytest.raises(ValueError, match="speaker"):
+        label_frames(time, turns, speaker="X")
+
+
+def test_overlapping_turns_that_disagree_become_other():
+    time = np.arange(0, 5, 0.5)
+    labels = label_frames(time, [_turn(1.0, 3.0, "ang"), _turn(2.0, 4.0, "sad", "S_M000")])
+    assert labels[time == 1.5][0] == "angry"
+    assert labels[time == 2.5][0] == "other"
+    assert labels[time == 3.5][0] == "sad"
+
+
+def _release(tmp_path: Path) -> Path:
+    root = tmp_path / "IEMOCAP_full_release"
+    for sess, name, label_name in [
+        (1, "Ses01F_impro01", "Ses01F_impro01"),
+        (5, "Ses05M_script01_1", "Ses05M_script01_1b"),
+        (5, "Ses05F_impro02", None),
+    ]:
+        d = root / f"Session{sess}" / "dialog"
+        write_mocap(d / "MOCAP_rotated" / f"{name}.txt", _mocap(5), decimals=3)
+        if label_name:
+            (d / "EmoEvaluation").mkdir(parents=True, exist_ok=True)
+            (d / "EmoEvaluation" / f"{label_name}.txt").write_text(EMO)
+    (root / "Session5" / "dialog" / "EmoEvaluation" / "Ses05F_script03_2.txt").write_text(EMO)
+    return root
+
+
+def test_open_session_pairs_files_including_the_1b_oddity(tmp_path):
+    root = _release(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        session = open_session(root)
+    assert [d.name for d in session] == ["Ses01F_impro01", "Ses05F_impro02", "Ses05M_script01_1"]
+    assert session["Ses05M_script01_1"].labels_path.name == "Ses05M_script01_1b.txt"
+    assert session["Ses05F_impro02"].turns == []
+    assert [p.name for p in session.unpaired_labels] == ["Ses05F_script03_2.txt"]
+    assert any("Ses05F_script03_2" in str(w.message) for w in caught)
+    d = session["Ses01F_impro01"]
+    assert d.actor == "F" and d.mocap.xyz.shape == (5, 55, 3) and len(d.turns) == 3
+    assert d.frame_labels().shape == (5,)
+    assert [x.name for x in open_session(root, sessions=(1,))] == ["Ses01F_impro01"]
+    assert len(open_session(root / "Session1")) == 1
+
+
+def test_open_session_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not a folder"):
+        open_session(tmp_path / "nope")
+    with pytest.raises(FileNotFoundError, match="MOCAP_rotated"):
+        open_session(tmp_path)
+    with pytest.warns(UserWarning, match="without a motion file"):
+        session = open_session(_release(tmp_path))
+    with pytest.raises(KeyError, match="no dialog"):
+        session["Ses09F_x"]
