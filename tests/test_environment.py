@@ -59,7 +59,15 @@ def test_pyrender_is_not_a_regular_dependency_and_its_real_needs_are():
     project = _pyproject()["project"]
     names = {_normalise(r)[0] for r in project["dependencies"]}
     assert "pyrender" not in names
-    assert {"pyopengl", "trimesh", "freetype-py", "imageio", "networkx", "pillow", "pyglet"} <= names
+    assert {
+        "pyopengl",
+        "trimesh",
+        "freetype-py",
+        "imageio",
+        "networkx",
+        "pillow",
+        "pyglet",
+    } <= names
     pins = dict(map(_normalise, project["dependencies"]))
     assert pins["pyopengl"] == "==3.1.10"
     assert pins["torch"] == "==2.13.0"

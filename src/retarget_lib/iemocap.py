@@ -270,7 +270,7 @@ def read_mocap(path: str | Path) -> Mocap:
         time=time,
         xyz=np.ascontiguousarray(xyz),
         names=MARKERS,
-        fps=_estimate_fps(time),
+        fps=_estimate_fps(frame, time),
         source=path,
     )
 
@@ -281,12 +281,15 @@ def _line_of_row(lines: list[bytes], row: int, first_line: int) -> int:
     return first_line + filled[row]
 
 
-def _estimate_fps(time: np.ndarray) -> float:
-    """Frames per second from the median time step, rounded to 0.001; 120 for a single frame."""
-    if len(time) < 2:
+def _estimate_fps(frame: np.ndarray, time: np.ndarray) -> float:
+    """Frames per second from the first and last rows (robust to rounded times), to 0.001.
+
+    Uses frame numbers rather than row counts, so skipped frames do not bias it;
+    120 when there is a single frame.
+    """
+    if len(time) < 2 or time[-1] <= time[0]:
         return DEFAULT_FPS
-    step = float(np.median(np.diff(time)))
-    return round(1.0 / step, 3) if step > 0 else DEFAULT_FPS
+    return round(float(frame[-1] - frame[0]) / float(time[-1] - time[0]), 3)
 
 
 def write_mocap(path: str | Path, mocap: Mocap, decimals: int | None = None) -> Path:

@@ -1,0 +1,440 @@
+"""Frame scrubbers for marker sequences: a live widget player and a static HTML player.
+
+Why two players
+---------------
+``live_player`` is an ipywidgets player (a Play button, a frame slider, the
+face and the current values). Its redraw is Python code, so it only works
+with a running kernel. A built Jupyter Book page has no kernel, and showing
+even a frozen widget there would need the widget manager's JavaScript from a
+CDN, so on the page it would be an empty box.
+
+``static_player`` renders a subsample of the frames with matplotlib's
+``FuncAnimation(...).to_jshtml()``: every frame is a PNG embedded in the HTML,
+and the slider and buttons are plain JavaScript. It scrubs in the built book
+with no kernel and no widget manager, at the price of a fixed set of frames.
+(Its buttons use Font Awesome icons that matplotlib loads from a CDN; offline
+the buttons may show no icon but still work, and the slider always works.)
+
+``player`` keeps notebooks clean with one rule: it always returns the static
+player, and shows the live one as well only when asked (``live=True``), which
+a reader running the chapter in Jupyter can switch on. Chapters therefore
+store only static HTML.
+
+Determinism
+-----------
+matplotlib gives every jshtml animation a random id (``uuid4``), which would
+change the cell's stored HTML on every run. ``static_player`` replaces it by
+an id derived from the HTML itself (and a per-session counter for repeats of
+an identical animation), so rebuilding the same data gives the same HTML with
+the same matplotlib. Should a different matplotlib or font version change the
+PNG bytes, the cell's output still changes: the book's tests treat these
+cells as unstable output anyway. The live player's widget ids are random too
+(nbval skips widget views when comparing).
+
+Neither player draws through pyplot: each uses its own ``Figure``, so nothing
+is left open for the inline backend to print as a stray static image.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import html
+import io
+import re
+from collections.abc import Mapping, Sequence
+
+import ipywidgets as widgets
+import numpy as np
+from IPython.display import HTML, display
+from matplotlib.animation import FuncAnimation
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
+
+from .plotting import FaceArtists, View, _default_names
+
+IEMOCAP_FPS = 120.0
+"""Frame rate of IEMOCAP motion capture, used for time when none is given."""
+
+_ANIM_ID = re.compile(r'id="_anim_img([0-9a-f]+)"')
+_ids_seen: dict[str, int] = {}
+
+
+# --------------------------------------------------------------------- helpers
+
+
+def _prepare(
+    xyz: np.ndarray,
+    names: Sequence[str] | None,
+    values: Mapping[str, Sequence[float]] | None,
+    time: Sequence[float] | None,
+    fps: float,
+) -> tuple[np.ndarray, tuple[str, ...], dict[str, np.ndarray], np.ndarray]:
+    """Check shapes and fill in names, values and time."""
+    xyz = np.asarray(xyz, dtype=float)
+    if xyz.ndim != 3 or xyz.shape[2] != 3 or xyz.shape[0] == 0:
+        raise ValueError(f"xyz must have shape (T, M, 3) with T >= 1, not {xyz.shape}")
+    n_frames = xyz.shape[0]
+    names = _default_names(xyz.shape[1], names)
+    series = {str(k): np.asarray(v) for k, v in (values or {}).items()}
+    for key, v in series.items():
+        if v.shape != (n_frames,):
+            raise ValueError(f"values[{key!r}] has shape {v.shape}, expected ({n_frames},)")
+    time_arr = np.arange(n_frames) / fps if time is None else np.asarray(time, dtype=float)
+    if time_arr.shape != (n_frames,):
+        raise ValueError(f"time has shape {time_arr.shape}, expected ({n_frames},)")
+    return xyz, names, series, time_arr
+
+
+def _format(value: object) -> str:
+    """A value for display: booleans as yes/no, numbers with three decimals, NaN as a dash."""
+    if isinstance(value, bool | np.bool_):
+        return "yes" if value else "no"
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return "–" if np.isnan(value) else f"{float(value):.3f}"
+    return str(value)
+
+
+def _frame_caption(frame: int, n_frames: int, t: float) -> str:
+    return f"frame {frame} of {n_frames - 1}   t = {t:.3f} s"
+
+
+def choose_frames(
+    n_frames: int, frames: Sequence[int] | np.ndarray | None = None, max_frames: int = 80
+) -> np.ndarray:
+    """The frames a static player shows: at most ``max_frames``, evenly spaced.
+
+    With ``frames`` given they are used in their order, thinned evenly when
+    there are more than ``max_frames``.
+    """
+    if max_frames < 1:
+        raise ValueError("max_frames must be at least 1")
+    pool = np.arange(n_frames) if frames is None else np.asarray(frames, dtype=np.intp)
+    if pool.ndim != 1 or len(pool) == 0:
+        raise ValueError("frames must be a non-empty 1-D sequence of frame indices")
+    if pool.min() < -n_frames or pool.max() >= n_frames:
+        raise IndexError(f"frame indices must lie in [0, {n_frames - 1}]")
+    pool = pool % n_frames
+    if len(pool) <= max_frames:
+        return pool
+    picks = np.unique(np.round(np.linspace(0, len(pool) - 1, max_frames)).astype(np.intp))
+    return pool[picks]
+
+
+def _stable_ids(text: str) -> str:
+    """Replace matplotlib's random jshtml id by one derived from the content."""
+    match = _ANIM_ID.search(text)
+    if match is None:  # a future matplotlib changed its template: leave it alone
+        return text
+    random_id = match.group(1)
+    digest = hashlib.sha1(text.replace(random_id, "").encode()).hexdigest()[:16]
+    repeat = _ids_seen.get(digest, 0)
+    _ids_seen[digest] = repeat + 1
+    return text.replace(random_id, digest if repeat == 0 else f"{digest}_{repeat}")
+
+
+_FRAME = re.compile(r'(frames\[\d+\] = "data:image/png;base64,)([^"]*)(")')
+
+
+def _shrink_frames(page: str, colours: int) -> str:
+    """Re-encode the embedded PNG frames with a palette of ``colours`` colours (no dithering).
+
+    The frames are flat colours on white plus anti-aliased edges, so a small
+    palette looks the same and is about a quarter of the size. ``colours=0``
+    keeps matplotlib's RGBA frames.
+    """
+    if colours <= 0:
+        return page
+
+    def recode(match: re.Match[str]) -> str:
+        data = base64.b64decode(match.group(2).replace("\\\n", ""))
+        image = Image.open(io.BytesIO(data)).convert("RGB")
+        small = image.quantize(colours, dither=Image.Dither.NONE)
+        buffer = io.BytesIO()
+        small.save(buffer, format="png", optimize=True)
+        return match.group(1) + base64.b64encode(buffer.getvalue()).decode("ascii") + match.group(3)
+
+    return _FRAME.sub(recode, page)
+
+
+# ------------------------------------------------------------------ live player
+
+
+class LivePlayer(widgets.VBox):
+    """An ipywidgets frame player; build it with ``live_player``.
+
+    Parts: ``play`` (``ipywidgets.Play``, jslinked to ``slider``), ``slider``
+    (``IntSlider`` over frames), ``image`` (``ipywidgets.Image`` holding the
+    rendered face), ``info`` (``ipywidgets.HTML`` with frame, time and values),
+    ``figure`` and ``face`` (the matplotlib ``Figure`` and its ``FaceArtists``).
+    A slider change moves the existing artists and re-renders the PNG; there
+    is no re-plotting and no Output widget, so it also builds headlessly.
+    """
+
+    def __init__(
+        self,
+        xyz: np.ndarray,
+        names: Sequence[str] | None = None,
+        values: Mapping[str, Sequence[float]] | None = None,
+        time: Sequence[float] | None = None,
+        fps: float = IEMOCAP_FPS,
+        step: int = 1,
+        view: View = "3d",
+        title: str | None = None,
+        *,
+        figsize: tuple[float, float] = (3.6, 3.2),
+        dpi: int = 90,
+        min_interval_ms: int = 40,
+    ) -> None:
+        xyz, names, series, time_arr = _prepare(xyz, names, values, time, fps)
+        self.xyz, self.time, self.values, self.title = xyz, time_arr, series, title
+        n_frames = xyz.shape[0]
+
+        # No layout engine (it would lay the figure out again on every redraw).
+        self.figure = Figure(figsize=figsize, dpi=dpi)
+        FigureCanvasAgg(self.figure)
+        if view == "3d":
+            ax = self.figure.add_axes((0.0, 0.0, 1.0, 1.0), projection="3d")
+        else:
+            ax = self.figure.add_axes((0.18, 0.12, 0.78, 0.84))
+        self.face = FaceArtists(ax, names, view, markersize=3.5, legend=False)
+        self.face.set_limits(xyz)
+
+        interval = max(round(1000 * step / fps), min_interval_ms)
+        self.play = widgets.Play(
+            value=0, min=0, max=n_frames - 1, step=step, interval=interval, description="play"
+        )
+        self.slider = widgets.IntSlider(
+            value=0,
+            min=0,
+            max=n_frames - 1,
+            step=1,
+            description="frame",
+            continuous_update=True,
+            layout=widgets.Layout(width="420px"),
+        )
+        self.link = widgets.jslink((self.play, "value"), (self.slider, "value"))
+        self.image = widgets.Image(format="png")
+        self.info = widgets.HTML()
+        super().__init__(
+            [widgets.HBox([self.play, self.slider]), widgets.HBox([self.image, self.info])]
+        )
+        self.slider.observe(self._on_slider, names="value")
+        self.show_frame(0)
+
+    def _on_slider(self, change: dict) -> None:
+        self.show_frame(int(change["new"]))
+
+    def show_frame(self, frame: int) -> None:
+        """Move the face to ``frame``, re-render it and refresh the text."""
+        missing = self.face.set_frame(self.xyz[frame])
+        buffer = io.BytesIO()
+        self.figure.savefig(buffer, format="png")
+        self.image.value = buffer.getvalue()
+        self.info.value = self._info_html(frame, missing)
+
+    def _info_html(self, frame: int, missing: int) -> str:
+        lines = []
+        if self.title:
+            lines.append(f"<b>{html.escape(self.title)}</b>")
+        lines.append(html.escape(_frame_caption(frame, len(self.time), self.time[frame])))
+        if missing:
+            lines.append(f"{missing} marker{'s' if missing > 1 else ''} missing")
+        rows = "".join(
+            f"<tr><td>{html.escape(k)}</td><td style='text-align:right'>"
+            f"{html.escape(_format(v[frame]))}</td></tr>"
+            for k, v in self.values.items()
+        )
+        table = f"<table style='font-size:11px'>{rows}</table>" if rows else ""
+        return (
+            "<div style='font-family:monospace;font-size:12px;padding-left:8px'>"
+            + "<br>".join(lines)
+            + table
+            + "</div>"
+        )
+
+
+def live_player(
+    xyz: np.ndarray,
+    names: Sequence[str] | None = None,
+    values: Mapping[str, Sequence[float]] | None = None,
+    time: Sequence[float] | None = None,
+    fps: float = IEMOCAP_FPS,
+    step: int = 1,
+    view: View = "3d",
+    title: str | None = None,
+    *,
+    figsize: tuple[float, float] = (3.6, 3.2),
+    dpi: int = 90,
+    min_interval_ms: int = 40,
+) -> LivePlayer:
+    """A widget that plays and scrubs through the frames of ``xyz`` (T, M, 3) in a kernel.
+
+    ``values`` maps names to per-frame arrays (T,) shown beside the face
+    (blendshape weights, cleaning flags). ``time`` defaults to frame / ``fps``.
+    The Play button advances ``step`` frames per tick, at real time or at most
+    one tick per ``min_interval_ms`` (default 40 ms), whichever is slower.
+    ``view`` is ``"3d"``, ``"front"`` or ``"side"``. Building it needs no
+    frontend; the slider redraws only while a kernel runs.
+    """
+    return LivePlayer(
+        xyz,
+        names,
+        values,
+        time,
+        fps,
+        step,
+        view,
+        title,
+        figsize=figsize,
+        dpi=dpi,
+        min_interval_ms=min_interval_ms,
+    )
+
+
+# ---------------------------------------------------------------- static player
+
+
+def static_player(
+    xyz: np.ndarray,
+    names: Sequence[str] | None = None,
+    values: Mapping[str, Sequence[float]] | None = None,
+    time: Sequence[float] | None = None,
+    frames: Sequence[int] | np.ndarray | None = None,
+    max_frames: int = 80,
+    view: View = "front",
+    fps_display: float = 10,
+    *,
+    fps: float = IEMOCAP_FPS,
+    title: str | None = None,
+    figsize: tuple[float, float] | None = None,
+    dpi: int = 90,
+    default_mode: str = "once",
+    colours: int = 64,
+) -> HTML:
+    """A self-contained HTML player (matplotlib jshtml) over at most ``max_frames`` frames.
+
+    The frames are evenly spaced over the sequence, or taken from ``frames``
+    (thinned to ``max_frames`` if needed). Each frame shows the face and, when
+    ``values`` is given, a bar per value with its number; the frame number and
+    time are in the title. Plays at ``fps_display`` frames per second;
+    ``default_mode`` is ``"once"``, ``"loop"`` or ``"reflect"``. Non-numeric
+    values are printed without a bar. ``colours`` is the size of the palette the
+    frames are stored with (0: matplotlib's own RGBA PNGs, about 3x larger).
+
+    Size at the defaults (measured, matplotlib 3.11.2): 80 frames of 55 markers
+    with the 14 blendshape weights take 0.65 to 0.75 MB, without values about
+    0.19 MB (matplotlib's own RGBA frames would be about 2.2 MB).
+    """
+    xyz, names, series, time_arr = _prepare(xyz, names, values, time, fps)
+    n_frames = xyz.shape[0]
+    chosen = choose_frames(n_frames, frames, max_frames)
+
+    if figsize is None:
+        figsize = (5.2, 3.0) if series else (2.8, 3.0)
+    # A bare Figure keeps the base canvas, whose draw_idle is a no-op, so that
+    # each frame is rendered once (by savefig) rather than twice.
+    fig = Figure(figsize=figsize, dpi=dpi)
+    # Fixed axes rectangles and no layout engine: with an engine, savefig lays
+    # the figure out again for every frame, which doubles the drawing time.
+    width, height = figsize
+    top = 1 - 0.4 / height
+    projection = "3d" if view == "3d" else None
+    if series:
+        face_ax = fig.add_axes((0.0, 0.02, 0.4, top - 0.02), projection=projection)
+        bar_left = 0.4 + 1.0 / width
+        bar_ax = fig.add_axes((bar_left, 0.08, 1 - bar_left - 0.4 / width, top - 0.1))
+    else:
+        face_ax = fig.add_axes((0.02, 0.02, 0.96, top - 0.02), projection=projection)
+        bar_ax = None
+    face = FaceArtists(face_ax, names, view, markersize=3.0, legend=False)
+    face.set_limits(xyz)
+    face_ax.set_axis_off()  # no mm ticks in a player: cleaner, and ticks dominate drawing time
+    if view == "3d":
+        face_ax.set_box_aspect((1, 1, 1), zoom=1.4)  # without its axes the cube can be larger
+    heading = fig.suptitle("", fontsize=8)
+
+    bars, numbers = [], []
+    numeric = {k: v.dtype.kind in "biuf" for k, v in series.items()}
+    if bar_ax is not None:
+        keys = list(series)
+        table = np.column_stack([series[k].astype(float) for k in keys if numeric[k]] or [[]])
+        finite = table[np.isfinite(table)]
+        lo = min(0.0, float(finite.min())) if finite.size else 0.0
+        hi = max(1.0, float(finite.max())) if finite.size else 1.0
+        rows = np.arange(len(keys))
+        bars = list(bar_ax.barh(rows, np.zeros(len(keys)), color="#4c72b0", height=0.7))
+        numbers = [
+            bar_ax.text(
+                1.02, r, "", fontsize=6, va="center", transform=bar_ax.get_yaxis_transform()
+            )
+            for r in rows
+        ]
+        bar_ax.set_xlim(lo, hi)
+        bar_ax.set_ylim(len(keys) - 0.5, -0.5)
+        bar_ax.set_yticks(rows, keys, fontsize=6)
+        bar_ax.set_xticks([lo, hi], [f"{lo:g}", f"{hi:g}"], fontsize=6)
+        bar_ax.tick_params(length=2, pad=1)
+        for side in ("top", "right"):
+            bar_ax.spines[side].set_visible(False)
+
+    def draw(i: int) -> list:
+        frame = int(chosen[i])
+        face.set_frame(xyz[frame])
+        caption = _frame_caption(frame, n_frames, time_arr[frame])
+        heading.set_text(f"{title}\n{caption}" if title else caption)
+        for bar, text, key in zip(bars, numbers, series, strict=True):
+            value = series[key][frame]
+            length = float(value) if numeric[key] and np.isfinite(float(value)) else 0.0
+            bar.set_width(length)
+            text.set_text(_format(value))
+        return []
+
+    draw(0)
+    animation = FuncAnimation(
+        fig, draw, frames=len(chosen), interval=1000 / fps_display, blit=False, repeat=False
+    )
+    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
+    del animation
+    fig.clear()
+    return HTML(_stable_ids(_shrink_frames(page, colours)))
+
+
+def player(
+    xyz: np.ndarray,
+    names: Sequence[str] | None = None,
+    values: Mapping[str, Sequence[float]] | None = None,
+    time: Sequence[float] | None = None,
+    *,
+    title: str | None = None,
+    live: bool = False,
+    live_view: View = "3d",
+    static_view: View = "front",
+    fps: float = IEMOCAP_FPS,
+    frames: Sequence[int] | np.ndarray | None = None,
+    max_frames: int = 80,
+    fps_display: float = 10,
+) -> HTML:
+    """The static player, always; with ``live=True`` the live player is displayed too.
+
+    Leave ``live`` False in stored chapters (the built page cannot run the
+    widget); set it True when working in Jupyter to get every frame. For
+    other options call ``static_player`` and ``live_player`` directly.
+    """
+    if live:
+        display(live_player(xyz, names, values, time, fps=fps, view=live_view, title=title))
+    return static_player(
+        xyz,
+        names,
+        values,
+        time,
+        frames,
+        max_frames,
+        static_view,
+        fps_display,
+        fps=fps,
+        title=title,
+    )
