@@ -14,6 +14,8 @@ exclude_patterns:
   - _build
   - "**/.ipynb_checkpoints"
   - README.md
+  - ".*"
+  - "**/.*"
 
 execute:
   # Chapters are stored with their outputs (scripts/execute.sh writes them with

@@ -7,3 +7,6 @@ parts:
     chapters:
       - file: book/data
       - file: book/preprocessing
+  - caption: "Back matter"
+    chapters:
+      - file: book/bibliography

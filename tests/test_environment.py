@@ -83,11 +83,14 @@ def test_jupyter_book_is_version_1_and_config_files_exist():
     assert toc["format"] == "jb-book"
 
 
-def test_every_toc_chapter_is_a_notebook_that_exists():
+def test_every_toc_chapter_exists_and_chapters_are_notebooks():
     toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
     files = [toc["root"]] + [c["file"] for p in toc["parts"] for c in p["chapters"]]
     for f in files:
-        assert (ROOT / f"{f}.ipynb").is_file(), f"{f}.ipynb listed in _toc.yml is missing"
+        found = [ext for ext in (".ipynb", ".md") if (ROOT / f"{f}{ext}").is_file()]
+        assert found, f"{f} listed in _toc.yml is missing"
+        # Only back matter (the bibliography) may be plain Markdown; chapters execute.
+        assert found == [".ipynb"] or f.endswith("bibliography"), f"{f} must be a notebook"
 
 
 def test_ci_runs_the_readme_test_command():

@@ -295,3 +295,15 @@ def test_open_session_errors(tmp_path):
         session = open_session(_release(tmp_path))
     with pytest.raises(KeyError, match="no dialog"):
         session["Ses09F_x"]
+
+
+def test_speaker_frames():
+    from retarget_lib.iemocap import speaker_frames
+
+    time = np.arange(0, 6, 0.5)
+    turns = [_turn(1.0, 2.0, "ang", "S_F000"), _turn(3.0, 4.0, "sad", "S_M000")]
+    f = speaker_frames(time, turns, "F")
+    assert time[f].tolist() == [1.0, 1.5, 2.0]
+    assert time[speaker_frames(time, turns, "M")].tolist() == [3.0, 3.5, 4.0]
+    with pytest.raises(ValueError, match="speaker"):
+        speaker_frames(time, turns, "X")

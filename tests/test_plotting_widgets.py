@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from IPython.display import HTML
 from ipywidgets.widgets.widget_link import Link
-from matplotlib.colors import to_rgba
+from matplotlib.colors import to_hex, to_rgba
 
 from retarget_lib import plotting, widgets
 from retarget_lib.markers import (
@@ -306,3 +306,15 @@ def test_player_is_static_unless_asked(monkeypatch):
     html = widgets.player(xyz, max_frames=3, live=True)
     assert isinstance(html, HTML) and len(jshtml_frames(html.data)) == 3
     assert len(shown) == 1 and isinstance(shown[0], widgets.LivePlayer)
+
+
+def test_expression_legend_lists_every_expression():
+    from retarget_lib.markers import EXPRESSIONS
+    from retarget_lib.plotting import EXPRESSION_COLOURS, expression_legend
+
+    fig, ax = plt.subplots()
+    legend = expression_legend(ax)
+    assert [t.get_text() for t in legend.get_texts()] == [*EXPRESSIONS, "other"]
+    colours = [to_hex(h.get_facecolor()) for h in legend.legend_handles]
+    assert colours == [EXPRESSION_COLOURS[e] for e in (*EXPRESSIONS, "other")]
+    plt.close(fig)

@@ -135,9 +135,11 @@ def test_weights_are_in_range_and_often_exactly_zero(two_minutes):
     zero = (w == 0.0).mean()
     assert 0.4 < zero < 0.9, zero
     assert ((w > 0.5).mean(axis=0) > 0).sum() >= 8  # most shapes reach strong values
-    # Smooth onsets: apart from blinks and syllables, weights change little per frame.
+    # Smooth onsets: apart from blinks, syllables and brow flashes, weights change little per frame.
     slow = [
-        i for n, i in B.items() if n not in ("mouth_open", "mouth_narrow") and "closed" not in n
+        i
+        for n, i in B.items()
+        if n not in ("mouth_open", "mouth_narrow") and "closed" not in n and "brow" not in n
     ]
     assert np.abs(np.diff(w[:, slow], axis=0)).max() < 0.06
 
@@ -353,9 +355,58 @@ def test_default_session_is_cached_atomically(tmp_path, monkeypatch):
         synth.default_session()
     assert list(tmp_path.iterdir()) == []  # no half session left behind
     monkeypatch.setattr(synth, "generate_session", tiny)
+    (tmp_path / f"synth-v0-0123456789-seed{synth.DEFAULT_SEED}").mkdir()  # an older generator's
+    (tmp_path / "synth-v0-0123456789-seed7").mkdir()  # another seed: kept
     root = synth.default_session()
     assert root.parent == tmp_path and f"v{synth.SYNTH_FORMAT_VERSION}" in root.name
+    assert synth.generator_fingerprint() in root.name
     assert root.name.endswith(f"seed{synth.DEFAULT_SEED}")
     assert synth.default_session() == root and calls == [synth.DEFAULT_SEED]
-    assert [p.name for p in tmp_path.iterdir()] == [root.name]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [root.name, "synth-v0-0123456789-seed7"]
+    )
     assert (root / "Session1" / "dialog" / "MOCAP_rotated" / "Ses01F_impro01.txt").is_file()
+
+
+def test_linear_residual_is_zero_for_a_linear_model_and_large_for_the_actor():
+    rng = np.random.default_rng(3)
+    w = rng.random((400, 14)) * (rng.random((400, 14)) < 0.4)
+    deltas = rng.normal(size=(14, 55, 3))
+    linear = 1.0 + np.einsum("nk,kmc->nmc", w, deltas)
+    assert synth.linear_residual(w, linear).max() < 1e-9
+    actor = synth.ExpressionModel().positions(w)
+    resid = synth.linear_residual(w, actor)
+    assert resid.max() > 2.0  # mm: well above the sensor noise of 0.1-0.15 mm
+    with pytest.raises(ValueError, match="same N"):
+        synth.linear_residual(w[:10], actor)
+
+
+def test_load_calibration_returns_each_pose(tmp_path):
+    config = synth.SessionConfig(
+        dialogs=(synth.DialogSpec("Ses01F_impro01", "hap"),),
+        quota_s=5,
+        min_dialog_s=15,
+        max_dialog_s=20,
+        long_turns=False,
+    )
+    root = synth.generate_session(tmp_path / "s", seed=1, config=config)
+    mocap, rows = synth.load_calibration(root)
+    assert set(rows) == {"neutral", *BLENDSHAPES}
+    truth = synth.load_ground_truth(root, "calibration")
+    for name in BLENDSHAPES:
+        held = truth.weights[rows[name]]
+        assert np.all(held[:, BLENDSHAPES.index(name)] == 1.0)
+        assert np.all(np.delete(held, BLENDSHAPES.index(name), axis=1) == 0.0)
+    assert np.all(truth.weights[rows["neutral"]] == 0.0)
+    # the neutral pose sits at the neutral layout, up to sensor noise
+    err = np.abs(mocap.xyz[rows["neutral"]].mean(axis=0) - synth.neutral_layout())
+    assert err.max() < 0.1
+
+
+def test_generator_fingerprint_follows_the_code(monkeypatch, tmp_path):
+    before = synth.generator_fingerprint()
+    assert before == synth.generator_fingerprint() and len(before) == 10
+    changed = tmp_path / "synth.py"
+    changed.write_bytes(Path(synth.__file__).read_bytes() + b"\n# changed\n")
+    monkeypatch.setattr(synth, "__file__", str(changed))
+    assert synth.generator_fingerprint() != before

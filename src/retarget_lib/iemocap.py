@@ -465,6 +465,22 @@ def label_frames(
     return np.array(names, dtype=object)[code].astype(str)
 
 
+def speaker_frames(
+    time: np.ndarray, turns: list[Turn] | tuple[Turn, ...], speaker: str
+) -> np.ndarray:
+    """``(T,)`` bool: the frames that lie inside a turn of ``speaker`` (``"F"`` or ``"M"``)."""
+    if speaker not in ("F", "M"):
+        raise ValueError(f"speaker must be 'F' or 'M', got {speaker!r}")
+    time = np.asarray(time, dtype=np.float64)
+    inside = np.zeros(len(time), dtype=bool)
+    for t in turns:
+        if t.speaker == speaker:
+            inside[
+                np.searchsorted(time, t.start, "left") : np.searchsorted(time, t.end, "right")
+            ] = True
+    return inside
+
+
 # --------------------------------------------------------------------------
 # Sessions in the IEMOCAP folder layout
 # --------------------------------------------------------------------------

@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgba
+from matplotlib.legend import Legend
 
 from .markers import (
     BLENDSHAPES,
@@ -398,6 +399,21 @@ def plot_timeline(
             handlelength=1.0,
         )
     return ax
+
+
+def expression_legend(ax: Axes, **kwargs: object) -> Legend:
+    """A legend of every expression colour (the five and ``"other"``), e.g. for a stack of timelines."""
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=EXPRESSION_COLOURS[e], label=e) for e in (*EXPRESSIONS, "other")]
+    options = {
+        "fontsize": _SMALL - 1,
+        "frameon": False,
+        "loc": "upper left",
+        "bbox_to_anchor": (1.0, 1.1),
+    }
+    options.update(kwargs)
+    return ax.legend(handles=handles, **options)
 
 
 def plot_weights(

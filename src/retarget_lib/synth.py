@@ -52,6 +52,7 @@ Where the synthetic actor differs from a real one, plainly:
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -67,7 +68,7 @@ import numpy as np
 from .iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
 from .markers import BLENDSHAPES, EYELID_RULE, MARKERS, marker_index
 
-SYNTH_FORMAT_VERSION = 1
+SYNTH_FORMAT_VERSION = 2
 """Bumped whenever the generator's output changes, so caches of older output are not reused."""
 
 FPS = 120.0
@@ -408,6 +409,29 @@ _VAD = {"neu": (3.0, 2.5, 3.0), "hap": (4.0, 3.0, 3.0), "exc": (4.0, 4.0, 3.5),
         "sur": (3.5, 4.0, 3.0), "oth": (3.0, 3.0, 3.0), "xxx": (2.5, 3.0, 3.0)}  # fmt: skip
 
 
+def linear_residual(weights: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """RMS distance (mm) per marker left by the best affine fit of ``positions`` on ``weights``.
+
+    Fits ``positions ~ a + weights @ B`` by least squares over all frames
+    (``weights (N, 14)``, ``positions (N, M, 3)``) and returns, per marker, the
+    root-mean-square Euclidean distance between the fit and the positions. It
+    measures how far the expression model is from any linear blendshape rig;
+    for a linear model it is zero up to rounding.
+    """
+    weights = np.asarray(weights, dtype=np.float64)
+    positions = np.asarray(positions, dtype=np.float64)
+    if weights.ndim != 2 or positions.ndim != 3 or len(weights) != len(positions):
+        raise ValueError(
+            f"weights must be (N, K) and positions (N, M, 3) with the same N, "
+            f"got {weights.shape} and {positions.shape}"
+        )
+    design = np.column_stack([np.ones(len(weights)), weights])
+    target = positions.reshape(len(positions), -1)
+    coef, *_ = np.linalg.lstsq(design, target, rcond=None)
+    resid = (target - design @ coef).reshape(positions.shape)
+    return np.sqrt((resid**2).sum(axis=2).mean(axis=0))
+
+
 @dataclass(frozen=True)
 class PlannedTurn:
     """One turn of a dialog plan: who speaks when, with which label and intensity (0-1)."""
@@ -662,6 +686,25 @@ def _blinks(eyes: np.ndarray, rng: np.random.Generator) -> None:
         _stamp_max(eyes, 1 - lead, start + lag, depth * rng.uniform(0.9, 1.0) * env)
 
 
+_SURPRISE_RATE = 0.03  # brief surprise reactions per second of any turn (about 2 a minute)
+
+
+def _surprise(layer: np.ndarray, i0: int, i1: int, rng: np.random.Generator) -> None:
+    """Brief surprise reactions between frames i0 and i1, whatever the turn's label.
+
+    Real dialogs are full of short raised-brow, widened-eye moments that no
+    turn label describes; without them the ``surprised`` shape would only move
+    in the rare turns labelled ``sur``.
+    """
+    for t in i0 + rng.uniform(0, max(i1 - i0, 1), rng.poisson(_SURPRISE_RATE * (i1 - i0) / FPS)):
+        on, hold, off = (int(rng.uniform(*r) * FPS) for r in ((0.2, 0.35), (0.2, 0.8), (0.3, 0.6)))
+        env = _ramp_envelope(on, hold, off)
+        amp = rng.uniform(0.3, 0.9)
+        _stamp_max(layer, _B["surprised"], int(t), amp * env)
+        for brow in _BROWS:
+            _stamp_max(layer, _B[brow], int(t), 0.5 * amp * rng.uniform(0.85, 1.0) * env)
+
+
 def performance_weights(plan: DialogPlan, rng: np.random.Generator) -> np.ndarray:
     """The actor F's true blendshape weights ``(T, 14)`` in [0, 1] for a dialog plan.
 
@@ -680,6 +723,7 @@ def performance_weights(plan: DialogPlan, rng: np.random.Generator) -> np.ndarra
             mood = turn.label
             strong = turn.end - turn.start >= 24.0
             _episodes(emotion, i0, i1, turn.label, turn.intensity, rng, strong)
+            _surprise(emotion, i0, i1, rng)
             _speech(speech, i0, i1, _LOUDNESS.get(turn.label, 1.0), rng)
             # Brow flashes stress words: about one every 5-6 s of speech, 0.3-0.8 s long.
             for t in i0 + rng.uniform(0, i1 - i0, rng.poisson(0.18 * (i1 - i0) / FPS)):
@@ -692,6 +736,7 @@ def performance_weights(plan: DialogPlan, rng: np.random.Generator) -> np.ndarra
                 _stamp_max(flashes, 1, int(t), amp * rng.uniform(0.8, 1.0) * env)
         else:
             _episodes(emotion, i0, i1, mood, 0.6 * turn.intensity, rng)
+            _surprise(emotion, i0, i1, rng)
             if rng.random() < 0.3:  # a short back-channel "mm-hm"
                 j = i0 + int(rng.uniform(0, max(i1 - i0 - 60, 1)))
                 _speech(speech, j, j + 60, 0.3, rng)
@@ -1000,20 +1045,59 @@ def generate_session(
     return root
 
 
+def load_calibration(root: str | Path) -> tuple[Mocap, dict[str, np.ndarray]]:
+    """The calibration take of a session: its motion and, per pose, the row indices it holds.
+
+    Returns the ``Mocap`` of ``calibration/calibration.txt`` and a dict from
+    ``"neutral"`` and each blendshape name to the 0-based rows of that pose
+    (read from ``poses.json``, whose ranges are 1-based inclusive frame numbers).
+    """
+    from .iemocap import read_mocap
+
+    root = Path(root)
+    mocap = read_mocap(root / "calibration" / "calibration.txt")
+    ranges = json.loads((root / "calibration" / "poses.json").read_text())
+    rows = {}
+    for name, (first, last) in ranges.items():
+        rows[name] = np.flatnonzero((mocap.frame >= first) & (mocap.frame <= last))
+        if len(rows[name]) != last - first + 1:
+            raise ValueError(
+                f"{root / 'calibration' / 'poses.json'}: pose {name!r} names frames {first}-{last}, "
+                f"which calibration.txt does not hold"
+            )
+    return mocap, rows
+
+
 def cache_dir() -> Path:
     """Where generated sessions are cached: ``$RETARGET_CACHE``, else ``~/.cache/retarget_lib``."""
     env = os.environ.get("RETARGET_CACHE")
     return Path(env) if env else Path.home() / ".cache" / "retarget_lib"
 
 
+def generator_fingerprint() -> str:
+    """A short hash of the code that produces a session (this module and the file writer).
+
+    Part of the cache folder's name, so that any change to the generator, even
+    one that forgot to bump :data:`SYNTH_FORMAT_VERSION`, builds a new session
+    instead of reading a stale one.
+    """
+    from . import iemocap
+
+    digest = hashlib.sha256()
+    for module_file in (__file__, iemocap.__file__):
+        digest.update(Path(module_file).read_bytes())
+    return digest.hexdigest()[:10]
+
+
 def default_session(seed: int = DEFAULT_SEED) -> Path:
     """The root of the book's default session, generated (about 20 s) on first use.
 
-    The cache folder's name carries :data:`SYNTH_FORMAT_VERSION` and the seed.
-    Generation writes into a temporary sibling and renames it into place, so
-    an interrupted run never leaves a half-written session behind.
+    The cache folder's name carries :data:`SYNTH_FORMAT_VERSION`, the
+    :func:`generator_fingerprint` and the seed. Generation writes into a
+    temporary sibling and renames it into place, so an interrupted run never
+    leaves a half-written session behind.
     """
-    final = cache_dir() / f"synth-v{SYNTH_FORMAT_VERSION}-seed{seed}"
+    final = cache_dir() / f"synth-v{SYNTH_FORMAT_VERSION}-{generator_fingerprint()}-seed{seed}"
     if final.is_dir():
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
@@ -1026,4 +1110,8 @@ def default_session(seed: int = DEFAULT_SEED) -> Path:
             raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    # Sessions of older generators are never read again; each is a few hundred MB.
+    for stale in final.parent.glob(f"synth-v*-seed{seed}"):
+        if stale != final:
+            shutil.rmtree(stale, ignore_errors=True)
     return final

@@ -1,0 +1,25 @@
+"""Markdown tables for chapters."""
+
+from __future__ import annotations
+
+import pytest
+
+from retarget_lib.report import markdown_table
+
+
+def test_markdown_table_formats_cells():
+    md = markdown_table(
+        ["name", "n", "share"], [["a|b", 12345, 0.12345], ["c", 7, float("nan")]], digits=3
+    )
+    lines = md.data.splitlines()
+    assert lines[0] == "| name | n | share |"
+    assert lines[1] == "|:--|--:|--:|"
+    assert lines[2] == "| a\\|b | 12,345 | 0.123 |"
+    assert lines[3] == "| c | 7 | – |"
+
+
+def test_markdown_table_checks_rows_and_alignment():
+    with pytest.raises(ValueError, match="every row needs 2 cells"):
+        markdown_table(["a", "b"], [[1]])
+    with pytest.raises(ValueError, match="align must be"):
+        markdown_table(["a", "b"], [[1, 2]], align="lx")
