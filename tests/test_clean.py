@@ -446,3 +446,78 @@ def test_fast_equals_reference_on_a_longer_face_recording():
     assert report.jump.sum() > 300 and report.eyelid[900:905, LLID].all()
     again, report_again = clean(out)
     assert np.array_equal(again, out) and report_again.is_empty
+
+
+def test_fast_equals_reference_on_a_realistic_synthetic_recording():
+    """The synthetic actor: noise, speech and blinks make thousands of jump-rule runs."""
+    from retarget_lib import synth
+
+    mocap, _, _ = synth.simulate(25.0, seed=0)  # with an eyelid below its cheek
+    fast = clean(mocap)
+    ref = clean_reference(mocap)
+    _assert_same((fast[0].xyz, fast[1]), (ref[0].xyz, ref[1]))
+    assert fast[1].jump.sum() > 3000 and fast[1].missing.any() and fast[1].eyelid.any()
+
+
+def test_fast_equals_reference_on_long_runs_of_rejections():
+    """Runs far longer than the first search of each suspect, some never ending."""
+    rng = np.random.default_rng(11)
+    xyz = _face(600, seed=4)
+    xyz[0, 3, 0] += 80.0  # an outlier first value: 160 frames of ramp down from it
+    xyz[100:400, 5, 1] += np.arange(300) * 1.0  # a fast move of 300 frames ...
+    xyz[400:, 5, 1] += 299.0  # ... then still: the rule catches up 300 frames later
+    xyz[300:, 6, 2] += np.arange(300) * 0.7  # faster than the rule to the end
+    xyz[200:500, 8, 0] += 40.0  # a long offset stretch, with a gap in the ramp into it
+    xyz[210:260, 8] = NAN
+    xyz[rng.integers(0, 600, 200), rng.integers(0, 55, 200), rng.integers(0, 3, 200)] += 9.0
+    fast = clean(xyz)
+    _assert_same(fast, clean_reference(xyz))
+    jump = fast[1].jump
+    assert jump[1:150, 3, 0].all() and jump[101:500, 5, 1].sum() > 200
+    assert jump[-1, 6, 2]
+
+
+# --- judging against known faults ------------------------------------------
+
+
+def test_fault_catches_counts_hits_and_false_alarms():
+    from retarget_lib.clean import fault_catches
+
+    t = np.linspace(0.0, 5.0, 200)
+    xyz = np.zeros((200, 2, 3))
+    xyz[:, 0, 2] = 0.05 * np.sin(t)
+    xyz[:, 1, 2] = 0.05 * np.cos(t)
+    spike = np.zeros((200, 2), dtype=bool)
+    spike[50, 0] = True
+    xyz[50, 0, 2] += 5.0
+    gap = np.zeros((200, 2), dtype=bool)
+    gap[100:110, 1] = True
+    xyz[100:110, 1] = np.nan
+    xyz[150, 1, 0] += 3.0  # an unlabelled jump: counts as a false alarm
+    _, report = clean(xyz, names=["A", "B"], eyelid_rule=False)
+    rows = {r.fault: r for r in fault_catches(report, {"spike": spike, "gap": gap})}
+    assert rows["spike"].marker_frames == 1 and rows["spike"].caught == 1.0
+    assert rows["spike"].by_rule["jump"] == 1.0 and rows["spike"].by_rule["missing"] == 0.0
+    assert rows["gap"].marker_frames == 10 and rows["gap"].by_rule["missing"] == 1.0
+    assert rows["none"].marker_frames == 400 - 11
+    assert rows["none"].caught == pytest.approx(1 / 389)
+    with pytest.raises(ValueError, match="fault mask 'gap'"):
+        fault_catches(report, {"gap": gap[:10]})
+
+
+def test_fault_distances_split_by_kind():
+    from retarget_lib.clean import fault_distances
+
+    ref = np.zeros((4, 2, 3))
+    xyz = np.zeros((4, 2, 3))
+    xyz[:, 0, 0] = [3.0, 4.0, np.nan, 5.0]
+    spike = np.zeros((4, 2), dtype=bool)
+    spike[1, 0] = True
+    out = fault_distances(xyz, ref, {"spike": spike})
+    assert out["spike"].tolist() == [4.0]
+    assert sorted(out["none"].tolist(), key=lambda v: (np.isnan(v), v))[:3] == [0.0, 0.0, 0.0]
+    assert len(out["none"]) == 7 and np.isnan(out["none"]).sum() == 1
+    with pytest.raises(ValueError, match=r"\(T, M, 3\)"):
+        fault_distances(xyz, ref[:, :1], {})
+    with pytest.raises(ValueError, match="fault mask 'spike'"):
+        fault_distances(xyz, ref, {"spike": spike[:2]})

@@ -318,3 +318,12 @@ def test_expression_legend_lists_every_expression():
     colours = [to_hex(h.get_facecolor()) for h in legend.legend_handles]
     assert colours == [EXPRESSION_COLOURS[e] for e in (*EXPRESSIONS, "other")]
     plt.close(fig)
+
+
+def test_static_player_needs_no_cdn():
+    page = widgets.static_player(
+        np.zeros((3, 55, 3)) + np.arange(55)[None, :, None], max_frames=3
+    ).data
+    assert "font-awesome" not in page and 'class="fa ' not in page
+    assert "&#x25B6;" in page  # the play button is a plain character
+    assert "http://" not in page and "https://" not in page

@@ -14,10 +14,10 @@ next value that is kept.
    cheek marker (LC8, RC8), i.e. ``lid z < cheek z`` with both known, the whole
    eyelid triple is rejected, as if it had not been captured. Equal heights
    are allowed.
-3. **jump** -- the rule of the thesis: "it takes the previous value and finds
-   the next value which differs less than 0.5 times the time steps taken from
-   the last value to this value". Walking forward through the values that
-   rules 1 and 2 left, with ``s = max_step``:
+3. **jump** -- the rule of the thesis: from the last value it kept, the
+   rule looks for the next value that lies within 0.5 times the number of
+   frames stepped, and replaces everything in between. Walking forward
+   through the values that rules 1 and 2 left, with ``s = max_step``:
 
    * the first of them is accepted; it is the starting reference and is never
      judged itself (if it is an outlier, the values after it are bent towards
@@ -67,10 +67,18 @@ with known fault masks, and frame counts per marker.
 :func:`clean_reference` applies the same rules one value at a time in plain
 Python. It is slow and meant to be read; :func:`clean` is the vectorised
 version and is tested to give exactly the same values and masks. It never
-loops over all frames: it fills the gaps, tests every step at once, and only
-where a step fails walks forward (in growing windows) until a value is
-accepted again, so its cost is a few passes over the data plus work in
-proportion to the rejected stretches.
+loops over frames in Python. It fills the gaps and tests every step at once; a
+known value that fails against the previous known one is a *suspect*, which
+may start a run of rejections. Where such a run ends depends only on its
+reference (the last accepted value) and the values after it, so the end of
+every suspect's run is searched for all suspects together, a few frames per
+round with the resolved ones dropping out, using the same floating-point tests
+(difference and line) as the reference. One plain Python pass, from run to run
+of each series, then keeps the real runs, dropping suspects inside an earlier
+run; a real run still unresolved after the first 64 frames is searched on to
+its end (so the many suspects inside a long run cost little). Finally the runs
+are marked and refilled at once. Its cost is a few passes over the data plus
+work in proportion to the suspects.
 """
 
 from __future__ import annotations
@@ -91,9 +99,9 @@ RULES: tuple[str, ...] = ("missing", "eyelid", "jump")
 """The rules a :class:`CleanReport` has a mask for, in the order :func:`clean` first applies them."""
 
 _AXES = "xyz"
-_CHUNK = 4096  # rows per block when scanning all steps; keeps the blocks in cache
-_SHORT_LINE = 16  # up to this many frames, a line is checked in plain Python (faster)
-_FIRST_WINDOW = 8  # frames looked at first when searching for the next accepted value
+_CHUNK = 512  # rows per block when scanning all steps; keeps the blocks in cache
+_BLOCK = 1 << 15  # candidate values judged per round while resolving suspects
+_HORIZON = 64  # frames each suspect is searched at first; the few real runs left go on
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,14 +309,9 @@ def clean(
     gaps = _Gaps.find(flat_unusable)
     gaps.fill(flat)
     jump = np.zeros_like(missing)
-    flat_jump = jump.reshape(n_frames, -1)
-    series = -1
-    end = -1
-    for n, q, a in zip(*_suspects(flat, flat_unusable, gaps, inp.max_step), strict=True):
-        if n != series:
-            series, end = n, -1
-        if q > end:
-            end = _walk(flat[:, n], flat_unusable[:, n], flat_jump[:, n], a, q, inp.max_step)
+    n, q, a = _suspects(flat, flat_unusable, gaps, inp.max_step)
+    n, a, b = _runs(flat, flat_unusable, n, q, a, inp.max_step)
+    _reject(flat, flat_unusable, jump.reshape(n_frames, -1), n, a, b)
 
     for lid, cheek in inp.pairs:
         low = x[:, lid, 2] < x[:, cheek, 2]
@@ -368,7 +371,7 @@ class _Gaps:
 
 def _suspects(
     flat: np.ndarray, unusable: np.ndarray, gaps: _Gaps, max_step: float
-) -> tuple[list[int], list[int], list[int]]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Known values the jump rule might reject, judged against the previous known value.
 
     With gaps filled, a known value ``q`` whose previous known value ``a`` is
@@ -377,16 +380,18 @@ def _suspects(
     Returns ``(series, q, a)`` for every ``q`` failing that, sorted by series
     and frame; only these can start a run of rejections.
     """
-    n_frames = flat.shape[0]
-    found_t, found_n = [], []
+    n_frames, width = flat.shape
+    diff = np.empty((_CHUNK, width))
+    big = np.empty((_CHUNK, width), dtype=bool)
+    found = []
     for i0 in range(0, n_frames - 1, _CHUNK):
-        i1 = min(i0 + _CHUNK, n_frames - 1)
-        bad = np.flatnonzero(np.abs(flat[i0 + 1 : i1 + 1] - flat[i0:i1]) >= max_step)
-        t, n = np.divmod(bad, flat.shape[1])
-        found_t.append(t + i0)
-        found_n.append(n)
-    i = np.concatenate(found_t, dtype=np.intp) if found_t else np.zeros(0, np.intp)
-    n = np.concatenate(found_n, dtype=np.intp) if found_n else np.zeros(0, np.intp)
+        rows = min(_CHUNK, n_frames - 1 - i0)
+        d, g = diff[:rows], big[:rows]
+        np.subtract(flat[i0 + 1 : i0 + 1 + rows], flat[i0 : i0 + rows], out=d)
+        np.abs(d, out=d)
+        np.greater_equal(d, max_step, out=g)
+        found.append(np.flatnonzero(g) + i0 * width)
+    i, n = np.divmod(np.concatenate(found) if found else np.zeros(0, np.intp), width)
     # A step touching a gap belongs to the pair of known values around the gap.
     after_gap, before_gap = unusable[i + 1, n], unusable[i, n]
     in_gap = after_gap | before_gap
@@ -401,48 +406,151 @@ def _suspects(
     q = np.concatenate([q, gq[steep]])
     n = np.concatenate([n, gn[steep]])
     _, first = np.unique(n * n_frames + q, return_index=True)
-    return n[first].tolist(), q[first].tolist(), a[first].tolist()
+    return n[first], q[first], a[first]
 
 
-def _line_ok(u: float, v: float, k: int, max_step: float) -> bool:
-    """:func:`_may_follow`, with numpy for long lines (same arithmetic, same result)."""
-    if k <= _SHORT_LINE:
-        return _may_follow(u, v, k, max_step)
-    line = np.empty(k + 1)
-    line[0], line[k] = u, v
-    line[1:k] = u + (v - u) * (np.arange(1, k) / k)
-    return bool((np.abs(np.diff(line)) < max_step).all())
+def _runs(
+    flat: np.ndarray,
+    unusable: np.ndarray,
+    n: np.ndarray,
+    q: np.ndarray,
+    a: np.ndarray,
+    max_step: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The runs of rejections that the suspects ``(n, q, a)`` of :func:`_suspects` start.
 
+    Returns ``(series, a, b)`` per run: the known values strictly between the
+    accepted frames ``a`` and ``b`` are rejected (``b`` is the number of
+    frames where no value after ``a`` is accepted).
 
-def _walk(
-    col: np.ndarray, unusable: np.ndarray, jump: np.ndarray, a: int, q: int, max_step: float
-) -> int:
-    """Run the jump rule from the rejected value ``q`` on, ``a`` being the last accepted.
-
-    Rejects known values until one is accepted, refills the frames between and
-    marks the rejections in ``jump``. Returns the accepted frame, or the number
-    of frames when none is.
+    A run depends only on its suspect, so all are resolved at once first, each
+    searched up to ``_HORIZON`` frames (:func:`_resolve`). Then one pass over
+    the suspects of each series keeps the real ones: the first one is real;
+    after a real run, which ends at ``b``, the next real one is the first
+    suspect after ``b`` (those up to ``b`` were judged against a value that the
+    rule rejects, or ``b``, which it accepts). A real suspect still unresolved
+    stops the pass in its series; those are searched on to the end and the
+    pass goes on, so no time is spent on long searches of suspects that are
+    not real (such as the many steps of a fast move, searched only to the
+    horizon).
     """
-    n_frames = len(col)
-    u = float(col[a])
-    accepted = n_frames
-    start, width = q + 1, _FIRST_WINDOW
-    while start < n_frames and accepted == n_frames:
-        stop = min(start + width, n_frames)
-        frames = np.flatnonzero(~unusable[start:stop]) + start
-        values = col[frames]
-        for j in np.flatnonzero(np.abs(values - u) < max_step * (frames - a)).tolist():
-            if _line_ok(u, float(values[j]), int(frames[j]) - a, max_step):
-                accepted = int(frames[j])
-                break
-        start, width = stop, 2 * width
-    jump[a + 1 : accepted] = ~unusable[a + 1 : accepted]
-    if accepted < n_frames:
-        v = col[accepted]
-        col[a + 1 : accepted] = u + (v - u) * (np.arange(1, accepted - a) / (accepted - a))
-    else:
-        col[a + 1 :] = u
-    return accepted
+    n_frames = flat.shape[0]
+    b = _resolve(flat, unusable, n, q, a, max_step, _HORIZON)
+    keys = n * (n_frames + 1) + q
+    follow = np.where(b < 0, -1, np.searchsorted(keys, n * (n_frames + 1) + b, side="right"))
+    follow_list = follow.tolist()
+    first = np.flatnonzero(np.diff(n, prepend=-1)).tolist()  # each series' first suspect
+    heads = list(pairwise([*first, len(n)]))  # (suspect, end of its series' suspects)
+    keep: list[int] = []
+    while heads:
+        stuck = []
+        for s, end in heads:
+            while s < end:
+                if follow_list[s] < 0:
+                    stuck.append((s, end))
+                    break
+                keep.append(s)
+                s = follow_list[s]
+        if stuck:
+            i = np.array([s for s, _ in stuck], dtype=np.intp)
+            b[i] = _resolve(flat, unusable, n[i], q[i], a[i], max_step, None)
+            ahead = np.searchsorted(keys, n[i] * (n_frames + 1) + b[i], side="right")
+            for s, f in zip(i.tolist(), ahead.tolist(), strict=True):
+                follow_list[s] = f
+        heads = stuck
+    runs = np.array(keep, dtype=np.intp)
+    return n[runs], a[runs], b[runs]
+
+
+def _resolve(
+    flat: np.ndarray,
+    unusable: np.ndarray,
+    n: np.ndarray,
+    q: np.ndarray,
+    a: np.ndarray,
+    max_step: float,
+    horizon: int | None,
+) -> np.ndarray:
+    """Per suspect, the first known frame after ``q`` whose value may follow ``a``'s.
+
+    That is the value the jump rule accepts next if ``a`` is the last accepted
+    value and ``q`` is rejected; the number of frames where there is none, and
+    -1 where none is found within ``horizon`` frames after ``q`` (if given).
+    All suspects are searched at once, in rounds: each round judges the next
+    ``width`` frames of every unresolved suspect (more frames the fewer are
+    left), takes the first that passes the difference test and checks its
+    line; the resolved ones drop out.
+    """
+    n_frames, n_series = flat.shape
+    values, known = flat.reshape(-1), ~unusable.reshape(-1)
+    found = np.full(len(q), n_frames)
+    todo = np.arange(len(q))
+    u, start = values[a * n_series + n], q + 1
+    limit = (
+        np.full_like(start, n_frames) if horizon is None else np.minimum(start + horizon, n_frames)
+    )
+    while len(todo):
+        width = min(max(1, _BLOCK // len(todo)), n_frames)
+        frames = start[:, None] + np.arange(width)
+        pos = np.minimum(frames, n_frames - 1) * n_series + n[:, None]
+        near = np.abs(values[pos] - u[:, None]) < max_step * (frames - a[:, None])
+        near &= known[pos] & (frames < n_frames)
+        hit = near.any(axis=1)
+        first = start + near.argmax(axis=1)
+        (rows,) = np.nonzero(hit)
+        k = first[rows] - a[rows]
+        ok = rows[_lines_ok(u[rows], values[first[rows] * n_series + n[rows]], k, max_step)]
+        found[todo[ok]] = first[ok]
+        start = np.where(hit, first + 1, start + width)
+        more = start < limit
+        cut = ~more & (start < n_frames)
+        more[ok] = cut[ok] = False
+        found[todo[cut]] = -1
+        todo, n, a, u, start, limit = (x[more] for x in (todo, n, a, u, start, limit))
+    return found
+
+
+def _lines_ok(u: np.ndarray, v: np.ndarray, k: np.ndarray, max_step: float) -> np.ndarray:
+    """The line test of :func:`_may_follow` for many lines at once (same arithmetic).
+
+    Line ``i`` runs from ``u[i]`` to ``v[i]`` over ``k[i] >= 1`` frames; it is
+    ok when each of its ``k[i]`` steps is less than ``max_step``.
+    """
+    line = np.repeat(np.arange(len(k)), k + 1)
+    last = np.cumsum(k + 1) - 1  # where each line's points end
+    j = np.arange(len(line)) - np.repeat(last - k, k + 1)  # 0 .. k along each line
+    points = u[line] + (v - u)[line] * (j / k[line])
+    points[last - k], points[last] = u, v
+    too_big = ~(np.abs(np.diff(points)) < max_step)
+    too_big[last[:-1]] = False  # from the end of one line to the start of the next
+    return np.bincount(line[:-1][too_big], minlength=len(k)) == 0
+
+
+def _reject(
+    flat: np.ndarray,
+    unusable: np.ndarray,
+    jump: np.ndarray,
+    n: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """Mark and refill the runs between accepted frames ``a`` and ``b`` of series ``n``.
+
+    The known values strictly between are rejected (``jump``); all values
+    between become the line from ``a`` to ``b``, or ``a``'s value where ``b``
+    is the number of frames (no value accepted after ``a``).
+    """
+    n_frames, n_series = flat.shape
+    values = flat.reshape(-1)
+    inner = b - a - 1
+    run = np.repeat(np.arange(len(inner)), inner)
+    j = np.arange(len(run)) - np.repeat(np.cumsum(inner) - inner, inner) + 1
+    pos = (a[run] + j) * n_series + n[run]
+    jump.reshape(-1)[pos] = ~unusable.reshape(-1)[pos]
+    u = values[a * n_series + n]
+    v = values[np.minimum(b, n_frames - 1) * n_series + n]
+    line = u[run] + (v - u)[run] * (j / (b - a)[run])
+    values[pos] = np.where(b[run] < n_frames, line, u[run])
 
 
 def clean_reference(
@@ -532,4 +640,124 @@ def _fill_reference(series: list[float | None], accepted: list[bool]) -> list[fl
             a, b = kept[i - 1], kept[i]
             u, v = series[a], series[b]
             out.append(u + (v - u) * ((t - a) / (b - a)))
+    return out
+
+
+# --------------------------------------------------------------------------
+# Judging the cleaning against known faults (possible only on synthetic data)
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FaultCatch:
+    """How the rules met one kind of known fault.
+
+    Attributes:
+        fault: the fault kind (a key of the ground-truth masks), or ``"none"``
+            for marker-frames without any gross fault.
+        marker_frames: how many (frame, marker) pairs carry this fault.
+        by_rule: per rule, the fraction of those marker-frames in which the
+            rule replaced at least one coordinate.
+        caught: the fraction replaced by any rule. For ``"none"`` this is the
+            false-alarm rate: good data the rules replaced anyway.
+    """
+
+    fault: str
+    marker_frames: int
+    by_rule: dict[str, float]
+    caught: float
+
+
+def fault_catches(report: CleanReport, fault_masks: dict[str, np.ndarray]) -> list[FaultCatch]:
+    """Compare what each rule replaced with where faults really were.
+
+    Args:
+        report: the report of :func:`clean` on the faulty data.
+        fault_masks: ``(T, M)`` bool per fault kind, e.g. ``GroundTruth.masks``
+            of :mod:`retarget_lib.synth`.
+
+    Returns:
+        One :class:`FaultCatch` per fault kind, in the order given, then one
+        for ``"none"`` (marker-frames that no mask marks).
+    """
+    per_rule = {rule: getattr(report, rule).any(axis=2) for rule in RULES}
+    shape = report.missing.shape[:2]
+    for kind, mask in fault_masks.items():
+        if mask.shape != shape:
+            raise ValueError(
+                f"fault mask {kind!r} has shape {mask.shape}, expected (T, M) = {shape}"
+            )
+    any_fault = np.zeros(shape, dtype=bool)
+    for mask in fault_masks.values():
+        any_fault |= mask
+    changed = report.changed.any(axis=2)
+    out = []
+    for kind, mask in [*fault_masks.items(), ("none", ~any_fault)]:
+        n = int(mask.sum())
+
+        def share(hit: np.ndarray, n: int = n, mask: np.ndarray = mask) -> float:
+            return float((hit & mask).sum() / n) if n else float("nan")
+
+        out.append(FaultCatch(kind, n, {r: share(h) for r, h in per_rule.items()}, share(changed)))
+    return out
+
+
+def combine_catches(per_recording: Sequence[Sequence[FaultCatch]]) -> list[FaultCatch]:
+    """Pool :func:`fault_catches` results of several recordings into one row per fault kind.
+
+    Shares are weighted by each recording's marker-frames; a recording without
+    a fault of some kind (``marker_frames == 0``) adds nothing to that row.
+    Kinds keep the order of their first appearance.
+    """
+    totals: dict[str, list] = {}
+    for catches in per_recording:
+        for row in catches:
+            entry = totals.setdefault(row.fault, [0, 0.0, dict.fromkeys(RULES, 0.0)])
+            if row.marker_frames == 0:
+                continue
+            entry[0] += row.marker_frames
+            entry[1] += row.caught * row.marker_frames
+            for rule in RULES:
+                entry[2][rule] += row.by_rule[rule] * row.marker_frames
+    return [
+        FaultCatch(
+            kind,
+            n,
+            {r: (v / n if n else float("nan")) for r, v in by_rule.items()},
+            hit / n if n else float("nan"),
+        )
+        for kind, (n, hit, by_rule) in totals.items()
+    ]
+
+
+def fault_distances(
+    xyz: np.ndarray, reference: np.ndarray, fault_masks: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
+    """Distances (mm) between ``xyz`` and ``reference`` on the marker-frames of each fault kind.
+
+    Args:
+        xyz: ``(T, M, 3)`` positions to judge (recorded or cleaned; NaN where missing).
+        reference: ``(T, M, 3)`` true positions.
+        fault_masks: ``(T, M)`` bool per fault kind.
+
+    Returns:
+        Per fault kind, and for ``"none"`` (marker-frames no mask marks), the
+        1-D array of Euclidean distances on those marker-frames, NaN where
+        ``xyz`` is missing.
+    """
+    if xyz.shape != reference.shape or xyz.ndim != 3 or xyz.shape[2] != 3:
+        raise ValueError(
+            f"xyz and reference must both be (T, M, 3), got {xyz.shape} and {reference.shape}"
+        )
+    dist = np.linalg.norm(xyz - reference, axis=2)
+    any_fault = np.zeros(dist.shape, dtype=bool)
+    out = {}
+    for kind, mask in fault_masks.items():
+        if mask.shape != dist.shape:
+            raise ValueError(
+                f"fault mask {kind!r} has shape {mask.shape}, expected (T, M) = {dist.shape}"
+            )
+        out[kind] = dist[mask]
+        any_fault |= mask
+    out["none"] = dist[~any_fault]
     return out

@@ -160,6 +160,33 @@ def _shrink_frames(page: str, colours: int) -> str:
     return _FRAME.sub(recode, page)
 
 
+_ICON_LINK = re.compile(r'<link rel="stylesheet"\s+href="[^"]*font-awesome[^"]*">\s*')
+_ICONS = {
+    "fa fa-fast-backward": "&#x23EE;",
+    "fa fa-step-backward": "&#x23F4;&#x23F4;",
+    "fa fa-play fa-flip-horizontal": "&#x25C0;",
+    "fa fa-pause": "&#x23F8;",
+    "fa fa-play": "&#x25B6;",
+    "fa fa-step-forward": "&#x23F5;&#x23F5;",
+    "fa fa-fast-forward": "&#x23ED;",
+    "fa fa-minus": "&minus;",
+    "fa fa-plus": "+",
+}
+
+
+def _offline_icons(page: str) -> str:
+    """Swap the player's Font Awesome icons for Unicode symbols and drop the CDN stylesheet.
+
+    matplotlib's jshtml buttons are empty ``<i class="fa ...">`` elements styled
+    by a stylesheet fetched from a CDN; offline, or when the CDN is blocked, the
+    buttons would show nothing. Plain characters work everywhere.
+    """
+    page = _ICON_LINK.sub("", page)
+    for css, symbol in _ICONS.items():
+        page = page.replace(f'<i class="{css}"></i>', symbol)
+    return page
+
+
 # ------------------------------------------------------------------ live player
 
 
@@ -400,7 +427,7 @@ def static_player(
     page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
     del animation
     fig.clear()
-    return HTML(_stable_ids(_shrink_frames(page, colours)))
+    return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
 
 
 def player(
