@@ -12,8 +12,9 @@
 #     and pyproject.toml lists what it really needs (PyOpenGL 3.1.10, which
 #     renders through both OSMesa and EGL). numpy 2 removed np.infty, which
 #     pyrender still uses; retarget_lib.render restores the alias before import.
-#  4. Debian's libosmesa6 (software OpenGL without a display) through apt when
-#     it is missing; where apt cannot run, a message says what to install and
+#  4. Debian's libosmesa6 (software OpenGL without a display), and libgl1 and
+#     libglu1-mesa (which pyrender's import needs through pyglet), through apt
+#     when missing; where apt cannot run, a message says what to install and
 #     rendering falls back to EGL on Mesa (llvmpipe) if that is present.
 #  5. A smoke test that renders one frame offscreen and says which platform did.
 set -euo pipefail
@@ -86,12 +87,18 @@ PY
     echo "$want" >"$STAMP"
 fi
 
-# --- 4. OSMesa ---------------------------------------------------------------
-if ! have_lib libOSMesa.so; then
-    say "libOSMesa is missing; installing Debian's libosmesa6 (and libgl1, which pyrender's import needs)"
-    if ! apt_install libosmesa6 libgl1; then
-        say "could not run apt-get as root: install 'libosmesa6' and 'libgl1' (sudo apt-get install libosmesa6 libgl1)."
-        say "Trying EGL on Mesa instead (Debian packages libegl1 libegl-mesa0 libgl1-mesa-dri)."
+# --- 4. OSMesa and the GL libraries pyrender's import needs ------------------
+# pyrender imports pyglet (for its viewer), and pyglet loads libGL and libGLU
+# at import time even when only offscreen rendering is used.
+missing=()
+have_lib libOSMesa.so || missing+=(libosmesa6)
+have_lib libGL.so.1 || missing+=(libgl1)
+have_lib libGLU.so.1 || missing+=(libglu1-mesa)
+if [ ${#missing[@]} -gt 0 ]; then
+    say "missing system libraries; installing Debian's ${missing[*]}"
+    if ! apt_install "${missing[@]}"; then
+        say "could not run apt-get as root: install them with 'sudo apt-get install ${missing[*]}'."
+        say "Without libosmesa6 rendering tries EGL on Mesa (Debian: libegl1 libegl-mesa0 libgl1-mesa-dri)."
     fi
 fi
 

@@ -82,3 +82,13 @@ def test_command_line_check():
     )
     assert out.returncode == 0, out.stderr
     assert "pyrender offscreen works through" in out.stdout
+
+
+def test_a_pyrender_that_cannot_load_names_the_packages():
+    out = _run(
+        "import sys; sys.modules['pyrender'] = None\n"
+        "from retarget_lib import render\n"
+        "try:\n    render.check()\nexcept render.RenderUnavailableError as e:\n    print('refused:', e)\n"
+    )
+    assert "refused: pyrender could not be imported" in out.stdout, out.stdout + out.stderr
+    assert "libglu1-mesa" in out.stdout

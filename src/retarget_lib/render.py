@@ -32,7 +32,11 @@ import numpy as np
 
 PLATFORMS = ("osmesa", "egl")
 _LIBRARY = {"osmesa": "OSMesa", "egl": "EGL"}
-_PACKAGES = {"osmesa": "libosmesa6 libgl1", "egl": "libegl1 libegl-mesa0 libgl1-mesa-dri"}
+# libgl1 and libglu1-mesa are for pyglet, which pyrender imports (for its viewer) in any case.
+_PACKAGES = {
+    "osmesa": "libosmesa6 libgl1 libglu1-mesa",
+    "egl": "libegl1 libegl-mesa0 libgl1-mesa-dri libglu1-mesa",
+}
 
 
 class RenderUnavailableError(RuntimeError):
@@ -87,16 +91,22 @@ def import_pyrender(preferred: str | None = None) -> ModuleType:
     select_platform(preferred)
     if not hasattr(np, "infty"):
         np.infty = np.inf  # type: ignore[attr-defined]  # noqa: NPY201 (pyrender needs it)
-    import pyrender
-
+    try:
+        import pyrender
+    except (ImportError, OSError) as exc:
+        platform = os.environ["PYOPENGL_PLATFORM"]
+        raise RenderUnavailableError(
+            f"pyrender could not be imported ({type(exc).__name__}: {exc}); with {platform} it "
+            f"needs the Debian package(s) {_PACKAGES[platform]}"
+        ) from exc
     return pyrender
 
 
 def check(size: tuple[int, int] = (64, 48)) -> tuple[str, np.ndarray]:
     """Render a lit box offscreen and return the platform used and the image.
 
-    Raises ``RenderUnavailableError`` (with the packages to install) when the
-    image comes back empty or no context can be made.
+    Raises ``RenderUnavailableError`` (with the packages to install) when
+    pyrender cannot load, no context can be made or the image comes back empty.
     """
     pyrender = import_pyrender()
     import trimesh
