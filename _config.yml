@@ -44,3 +44,6 @@ sphinx:
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_copyright: false
     nb_merge_streams: true
+    # Markdown that code cells display (tables from retarget_lib.report) is
+    # parsed as MyST, so pipe tables render as tables.
+    nb_render_markdown_format: myst

@@ -1,5 +1,6 @@
 # A conda/mamba environment equivalent to the pip set-up of scripts/setup.sh,
-# for readers who prefer conda. OSMesa comes from conda-forge's mesalib.
+# for readers who prefer conda. OSMesa comes from conda-forge's mesalib, and
+# libGL and libGLU (which pyrender's import needs through pyglet) from libgl, libglu.
 #
 #   mamba env create -f environment.yml
 #   conda activate retarget
@@ -20,7 +21,9 @@ channels:
 dependencies:
   - python=3.11
   - pip
-  - mesalib
+  - mesalib        # libOSMesa: software OpenGL without a display
+  - libgl          # pyrender imports pyglet, which loads libGL ...
+  - libglu         # ... and libGLU at import time
   - pip:
       # [project.dependencies]
       - numpy>=2.0,<3

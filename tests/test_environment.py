@@ -42,7 +42,8 @@ def test_environment_has_python_311_and_osmesa_from_conda_forge():
     assert "conda-forge" in env["channels"]
     plain = [d for d in env["dependencies"] if isinstance(d, str)]
     assert "python=3.11" in plain
-    assert "mesalib" in plain
+    # the conda twins of the Debian packages scripts/setup.sh installs
+    assert {"mesalib", "libgl", "libglu"} <= set(plain)
 
 
 def test_packages_installed_without_dependencies_are_explained_in_environment():

@@ -274,12 +274,12 @@ def test_live_player_slider_redraws_in_place():
     lower = player.face.lines["lower"]
     chin_before = np.array(lower.get_data_3d()[2])
     image_before, info_before = player.image.value, player.info.value
-    assert "frame 0 of 119" in info_before and "no" in info_before
+    assert "frame 1 of 120" in info_before and "no" in info_before
     player.slider.value = 60  # half a second: jaw wide open
     assert lower is player.face.lines["lower"]  # same artist, moved
     assert np.array(lower.get_data_3d()[2]).min() < chin_before.min() - 5
     assert player.image.value != image_before
-    assert "frame 60 of 119" in player.info.value and "0.500" in player.info.value
+    assert "frame 61 of 120" in player.info.value and "0.500" in player.info.value
     player.slider.value = 30
     assert len(player.face.lines["eyes"].get_data_3d()[0]) == 7
     assert "1 marker missing" in player.info.value and "yes" in player.info.value

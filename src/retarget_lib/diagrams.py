@@ -25,23 +25,21 @@ class Step:
 
 
 PIPELINE_STEPS: tuple[Step, ...] = (
-    Step("data", "motion capture\nIEMOCAP or synthetic\n(iemocap, synth)", 0.09, 0.80, "data"),
-    Step("clean", "preprocessing §4.1\n(clean)", 0.09, 0.50),
+    Step("data", "motion capture\n(iemocap, synth)", 0.09, 0.80, "data"),
+    Step("clean", "preprocessing\n§4.1 (clean)", 0.09, 0.45),
+    Step("split", "hold out 20 s\nper expression\n(protocol)", 0.31, 0.80),
+    Step("solve", "blendshape solve\n§5.1 (solve)", 0.31, 0.15),
+    Step("rbf_set", "20 frames per\nexpression\n(protocol)", 0.53, 0.80),
+    Step("rnn_set", "20 000 windows\nper expression\n(protocol)", 0.53, 0.45),
+    Step("rbf", "RBFN\n§5.2 (rbf)", 0.75, 0.80, "model"),
+    Step("rnn", "LSTM / BLSTM\n§5.3 (rnn)", 0.75, 0.45, "model"),
+    Step("post", "post-processing\n§4.2 (rnn)", 0.75, 0.15),
     Step(
-        "split",
-        "hold out a 20 s test\nsequence per expression;\nthe rest trains (protocol)",
-        0.30,
-        0.80,
-    ),
-    Step("solve", "blendshape solve §5.1\ntraining targets\n(solve, rig)", 0.30, 0.20),
-    Step("rbf_set", "RBFN set: 20 frames\nper expression\n(protocol)", 0.52, 0.80),
-    Step("rnn_set", "RNN set: 20 000 windows\nof 11 frames per\nexpression (protocol)", 0.52, 0.50),
-    Step("rbf", "RBFN §5.2\n(rbf)", 0.73, 0.80, "model"),
-    Step("rnn", "LSTM / BLSTM §5.3\n(rnn)", 0.73, 0.50, "model"),
-    Step("post", "post-processing §4.2\n(rnn)", 0.73, 0.20),
-    Step("cost", "cost §6.1\n(evaluate)", 0.93, 0.65, "result"),
-    Step(
-        "render", "rendered characters\nand survey §6.2\n(render, evaluate)", 0.93, 0.28, "result"
+        "evaluate",
+        "cost §6.1,\nrenders and\nsurvey §6.2\n(evaluate,\nrender)",
+        0.925,
+        0.47,
+        "result",
     ),
 )
 """The boxes of the pipeline figure, in reading order."""
@@ -57,23 +55,21 @@ PIPELINE_EDGES: tuple[tuple[str, str], ...] = (
     ("rbf_set", "rbf"),
     ("rnn_set", "rnn"),
     ("rnn", "post"),
-    ("rbf", "cost"),
-    ("post", "cost"),
-    ("rbf", "render"),
-    ("post", "render"),
+    ("rbf", "evaluate"),
+    ("post", "evaluate"),
 )
 """Arrows of the pipeline figure: (from, to) keys of ``PIPELINE_STEPS``."""
 
 _COLOURS = {"data": "#dbe9f6", "process": "#f2f2f2", "model": "#fde2c8", "result": "#d9f0d3"}
 
 
-def pipeline_figure(width: float = 10.0, height: float = 5.2) -> Figure:
+def pipeline_figure(width: float = 8.0, height: float = 4.4) -> Figure:
     """The experiment pipeline of the thesis's Appendix A as a matplotlib figure."""
     fig, ax = plt.subplots(figsize=(width, height))
-    ax.set_xlim(0, 1.02)
+    ax.set_xlim(0, 1.03)
     ax.set_ylim(0.02, 0.98)
     ax.axis("off")
-    box_w, box_h = 0.16, 0.17
+    box_w, box_h = 0.15, 0.19
     where = {s.key: s for s in PIPELINE_STEPS}
     for s in PIPELINE_STEPS:
         ax.add_patch(
@@ -88,7 +84,7 @@ def pipeline_figure(width: float = 10.0, height: float = 5.2) -> Figure:
                 gid=f"step-{s.key}",
             )
         )
-        ax.text(s.x, s.y, s.text, ha="center", va="center", fontsize=8)
+        ax.text(s.x, s.y, s.text, ha="center", va="center", fontsize=8.5)
     half_w, half_h = box_w / 2 + 0.015, box_h / 2 + 0.015
     for a, b in PIPELINE_EDGES:
         sa, sb = where[a], where[b]

@@ -64,7 +64,7 @@ EXPRESSION_COLOURS: dict[str, str] = {
 _EXPRESSION_CODES = {"ang": "angry", "fru": "frustrated", "hap": "happy", "neu": "neutral"}
 _GROUP_OF = {name: group for group, names in FIGURE1_GROUPS.items() for name in names}
 _AXES = "xyz"
-_SMALL = 7  # font size of ticks, labels and legends
+_SMALL = 8.5  # font size of ticks, labels and legends
 
 
 # --------------------------------------------------------------------- helpers
@@ -187,7 +187,7 @@ class FaceArtists:
         self.texts = []
         if labels:
             for name in self.names:
-                kw = {"fontsize": 5, "color": "0.25", "ha": "left", "va": "bottom"}
+                kw = {"fontsize": 6.5, "color": "0.25", "ha": "left", "va": "bottom"}
                 text = ax.text(0.0, 0.0, 0.0, name, **kw) if is_3d else ax.text(0, 0, name, **kw)
                 self.texts.append(text)
         place = {"fontsize": _SMALL - 1, "color": "0.4", "transform": ax.transAxes}

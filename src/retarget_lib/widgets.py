@@ -99,7 +99,7 @@ def _format(value: object) -> str:
 
 
 def _frame_caption(frame: int, n_frames: int, t: float) -> str:
-    return f"frame {frame} of {n_frames - 1}   t = {t:.3f} s"
+    return f"frame {frame + 1} of {n_frames}   t = {t:.3f} s"
 
 
 def choose_frames(
@@ -161,14 +161,14 @@ def _shrink_frames(page: str, colours: int) -> str:
 
 
 _ICON_LINK = re.compile(r'<link rel="stylesheet"\s+href="[^"]*font-awesome[^"]*">\s*')
-_ICONS = {
-    "fa fa-fast-backward": "&#x23EE;",
-    "fa fa-step-backward": "&#x23F4;&#x23F4;",
+_ICONS = {  # characters that common fonts (DejaVu included) have
+    "fa fa-fast-backward": "&#x21E4;",
+    "fa fa-step-backward": "&#x25C2;",
     "fa fa-play fa-flip-horizontal": "&#x25C0;",
-    "fa fa-pause": "&#x23F8;",
+    "fa fa-pause": "&#x275A;&#x275A;",
     "fa fa-play": "&#x25B6;",
-    "fa fa-step-forward": "&#x23F5;&#x23F5;",
-    "fa fa-fast-forward": "&#x23ED;",
+    "fa fa-step-forward": "&#x25B8;",
+    "fa fa-fast-forward": "&#x21E5;",
     "fa fa-minus": "&minus;",
     "fa fa-plus": "+",
 }
