@@ -7,6 +7,10 @@ parts:
     chapters:
       - file: book/data
       - file: book/preprocessing
+  - caption: "Retargeting methods (thesis section 5)"
+    numbered: true
+    chapters:
+      - file: book/solve
   - caption: "Back matter"
     chapters:
       - file: book/bibliography

@@ -1,0 +1,146 @@
+"""The marker-space blendshape rig: a neutral face and one displacement per blendshape.
+
+The thesis (section 5.1) models a captured frame ``m`` as
+``neutral - sum_i alpha_i V_i``. This library writes the same model with the
+opposite sign, once and for all: a rig holds ``deltas = -V``, the displacement
+of every marker when blendshape ``i`` is at weight 1, and
+
+    reconstruct(weights) = neutral + weights @ deltas
+
+for weights ``(T, 14)`` in [0, 1]. Everything downstream (the solve, the cost)
+uses this convention.
+
+A rig is built the way a studio would build one:
+
+* for the synthetic actor, from its calibration take, where she holds each
+  blendshape once (:meth:`Rig.from_calibration`): the neutral is the mean of
+  the neutral pose, each delta the mean of its pose minus the neutral. The
+  actor's hidden nonlinear model is never used;
+* for real data, which has no calibration take, from a neutral frame of the
+  actor plus a character's displacements at the marker positions, scaled to
+  the actor's face (:meth:`Rig.from_character`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .iemocap import Mocap
+from .markers import BLENDSHAPES, FACE_MARKERS
+
+N_FACE = len(FACE_MARKERS)
+N_SHAPES = len(BLENDSHAPES)
+
+
+@dataclass(frozen=True, eq=False)
+class Rig:
+    """A linear blendshape rig in marker space.
+
+    Attributes:
+        neutral: ``(53, 3)`` mm, the face with every weight at 0.
+        deltas: ``(14, 53, 3)`` mm, each blendshape's marker displacement at weight 1.
+        names: the blendshape names, in the order of ``deltas``.
+    """
+
+    neutral: np.ndarray
+    deltas: np.ndarray
+    names: tuple[str, ...] = BLENDSHAPES
+
+    def __post_init__(self) -> None:
+        neutral = np.asarray(self.neutral, dtype=np.float64)
+        deltas = np.asarray(self.deltas, dtype=np.float64)
+        if neutral.shape != (N_FACE, 3):
+            raise ValueError(f"Rig: neutral must have shape ({N_FACE}, 3), got {neutral.shape}")
+        if deltas.shape != (len(self.names), N_FACE, 3):
+            raise ValueError(
+                f"Rig: deltas must have shape ({len(self.names)}, {N_FACE}, 3), got {deltas.shape}"
+            )
+        if not (np.isfinite(neutral).all() and np.isfinite(deltas).all()):
+            raise ValueError("Rig: neutral and deltas must be finite (clean the poses first)")
+        object.__setattr__(self, "neutral", neutral)
+        object.__setattr__(self, "deltas", deltas)
+
+    @property
+    def basis(self) -> np.ndarray:
+        """``(159, 14)``: the deltas as the columns of a matrix over flattened frames."""
+        return self.deltas.reshape(len(self.names), -1).T
+
+    def reconstruct(self, weights: np.ndarray) -> np.ndarray:
+        """Marker positions ``(T, 53, 3)`` for weights ``(T, 14)`` (or ``(53, 3)`` for ``(14,)``)."""
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape[-1:] != (len(self.names),) or w.ndim > 2:
+            raise ValueError(
+                f"reconstruct: weights must be (T, {len(self.names)}) or ({len(self.names)},), got {w.shape}"
+            )
+        return self.neutral + np.tensordot(w, self.deltas, axes=(-1, 0))
+
+    def without_neutral(self) -> Rig:
+        """The same rig with the neutral term dropped: frames fitted as ``weights @ deltas`` alone.
+
+        Section 5.1 of the thesis notes that its formula differs from Joshi et
+        al.'s by the neutral term and that without it "the eyes never open".
+        This is the reading implemented here: the same displacements, fitted to
+        absolute marker positions. (Another reading, fitting absolute blendshape
+        targets ``neutral + delta_i``, is an exercise of the solve chapter.)
+        """
+        return Rig(np.zeros_like(self.neutral), self.deltas, self.names)
+
+    @classmethod
+    def from_calibration(cls, mocap: Mocap, poses: Mapping[str, np.ndarray]) -> Rig:
+        """Build a rig from a calibration take: the actor holding neutral and each blendshape.
+
+        Args:
+            mocap: the calibration recording, cleaned (no NaN in the rows used).
+            poses: row indices of ``"neutral"`` and of every blendshape name
+                (as :func:`retarget_lib.synth.load_calibration` returns them).
+        """
+        missing = [p for p in ("neutral", *BLENDSHAPES) if p not in poses]
+        if missing:
+            raise ValueError(
+                f"from_calibration: poses lack {missing}; expected 'neutral' and all 14 blendshapes"
+            )
+        face = mocap.face
+
+        def mean_pose(name: str) -> np.ndarray:
+            rows = np.asarray(poses[name])
+            if len(rows) == 0:
+                raise ValueError(f"from_calibration: pose {name!r} has no frames")
+            held = face[rows]
+            if np.isnan(held).any():
+                raise ValueError(
+                    f"from_calibration: pose {name!r} has missing markers; clean the take first"
+                )
+            return held.mean(axis=0)
+
+        neutral = mean_pose("neutral")
+        deltas = np.stack([mean_pose(b) - neutral for b in BLENDSHAPES])
+        return cls(neutral, deltas)
+
+    @classmethod
+    def from_character(
+        cls, neutral: np.ndarray, marker_deltas: np.ndarray, character_neutral: np.ndarray
+    ) -> Rig:
+        """Build a rig for an actor without a calibration take.
+
+        The character's displacements at its marker vertices (``marker_deltas``,
+        ``(14, 53, 3)``) are scaled to the actor by the ratio of face sizes
+        (root-mean-square distance of the markers from their centroid) between
+        the actor's ``neutral`` frame ``(53, 3)`` and the character's marker
+        positions ``character_neutral`` ``(53, 3)``.
+        """
+        neutral = np.asarray(neutral, dtype=np.float64)
+        ref = np.asarray(character_neutral, dtype=np.float64)
+        if neutral.shape != (N_FACE, 3) or ref.shape != (N_FACE, 3):
+            raise ValueError(
+                f"from_character: neutral frames must be ({N_FACE}, 3), got {neutral.shape} and {ref.shape}"
+            )
+
+        def size(p: np.ndarray) -> float:
+            return float(np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean()))
+
+        return cls(
+            neutral, np.asarray(marker_deltas, dtype=np.float64) * (size(neutral) / size(ref))
+        )

@@ -1,0 +1,190 @@
+"""The marker-space rig, the blendshape solve (section 5.1) and the smoothness measures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+
+from retarget_lib import evaluate
+from retarget_lib.iemocap import Mocap
+from retarget_lib.markers import BLENDSHAPES
+from retarget_lib.rig import Rig
+from retarget_lib.solve import fit_cost, solve
+
+
+def _rig(seed: int = 0, correlated: bool = True) -> Rig:
+    rng = np.random.default_rng(seed)
+    neutral = rng.normal(0.0, 40.0, size=(53, 3))
+    deltas = rng.normal(0.0, 3.0, size=(14, 53, 3)) * (rng.random((14, 53, 1)) < 0.3)
+    if correlated:  # overlapping shapes, like smile and mouth_smile
+        deltas[12] = 0.8 * deltas[2] + 0.3 * deltas[12]
+        deltas[3] = 0.6 * deltas[10] + 0.6 * deltas[11] + 0.2 * deltas[3]
+    return Rig(neutral, deltas)
+
+
+def _frames(rig: Rig, n: int, seed: int = 1, noise: float = 1.0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(-0.4, 1.4, size=(n, 14)) * (rng.random((n, 14)) < 0.5)
+    return rig.reconstruct(np.clip(w, -0.3, 1.3)) + rng.normal(0.0, noise, size=(n, 53, 3))
+
+
+def _bvls(rig: Rig, frame: np.ndarray) -> np.ndarray:
+    b = (frame - rig.neutral).reshape(-1)
+    known = ~np.isnan(b)
+    return lsq_linear(rig.basis[known], b[known], bounds=(0.0, 1.0), method="bvls").x
+
+
+def test_reconstruct_is_neutral_plus_weighted_deltas():
+    rig = _rig()
+    w = np.random.default_rng(2).random((5, 14))
+    expected = rig.neutral + np.einsum("tk,kmc->tmc", w, rig.deltas)
+    np.testing.assert_allclose(rig.reconstruct(w), expected)
+    np.testing.assert_allclose(rig.reconstruct(w[0]), expected[0])
+    np.testing.assert_array_equal(rig.reconstruct(np.zeros(14)), rig.neutral)
+    with pytest.raises(ValueError, match="weights must be"):
+        rig.reconstruct(np.zeros((5, 13)))
+
+
+def test_rig_validates_shapes():
+    with pytest.raises(ValueError, match="neutral must have shape"):
+        Rig(np.zeros((55, 3)), np.zeros((14, 53, 3)))
+    with pytest.raises(ValueError, match="deltas must have shape"):
+        Rig(np.zeros((53, 3)), np.zeros((13, 53, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        Rig(np.full((53, 3), np.nan), np.zeros((14, 53, 3)))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_exact_matches_bvls_to_1e9(seed):
+    rig = _rig(seed)
+    frames = _frames(rig, 300, seed + 10)
+    w = solve(frames, rig, "exact")
+    ref = np.array([_bvls(rig, f) for f in frames])
+    ours, theirs = fit_cost(frames, rig, w), fit_cost(frames, rig, ref)
+    assert np.all(ours <= theirs * (1 + 1e-9) + 1e-12)
+    assert w.min() >= 0.0 and w.max() <= 1.0
+
+
+def test_exact_recovers_weights_of_noise_free_frames():
+    rig = _rig(3)
+    w = np.random.default_rng(4).random((200, 14)) * (
+        np.random.default_rng(5).random((200, 14)) < 0.5
+    )
+    np.testing.assert_allclose(solve(rig.reconstruct(w), rig), w, atol=1e-8)
+
+
+def test_long_sequences_use_the_warm_start_and_stay_exact():
+    rig = _rig(6)
+    t = np.arange(3000) / 120.0
+    w = np.clip(0.5 + 0.7 * np.sin(np.outer(t, np.linspace(0.5, 3.0, 14))), 0, 1)
+    frames = rig.reconstruct(w) + np.random.default_rng(7).normal(0.0, 0.5, size=(3000, 53, 3))
+    ours = solve(frames, rig)
+    idx = np.arange(0, 3000, 37)
+    ref = np.array([_bvls(rig, frames[i]) for i in idx])
+    assert np.all(
+        fit_cost(frames[idx], rig, ours[idx])
+        <= fit_cost(frames[idx], rig, ref) * (1 + 1e-9) + 1e-12
+    )
+
+
+def test_missing_coordinates_are_left_out_of_that_frame():
+    rig = _rig(8)
+    frames = _frames(rig, 40, 9)
+    frames[::3, 5, :] = np.nan
+    frames[1::4, 20, 1] = np.nan
+    w = solve(frames, rig)
+    for i in range(40):
+        ref = _bvls(rig, frames[i])
+        assert (
+            fit_cost(frames[i : i + 1], rig, w[i : i + 1])[0]
+            <= fit_cost(frames[i : i + 1], rig, ref[None])[0] * (1 + 1e-9) + 1e-12
+        )
+    assert np.isfinite(w).all()
+
+
+def test_unidentifiable_weight_still_gives_a_finite_optimum():
+    rig = _rig(10)
+    deltas = np.zeros_like(rig.deltas)
+    deltas[9, 22] = [0.0, 0.0, -10.0]  # left_eye_closed moves only LLID (marker 22)
+    deltas[:9] = rig.deltas[:9]
+    rig = Rig(rig.neutral, deltas)
+    frames = _frames(rig, 10, 11)
+    frames[:, 22] = np.nan  # LLID lost: left_eye_closed cannot be seen
+    w = solve(frames, rig)
+    assert np.isfinite(w).all() and w.min() >= 0 and w.max() <= 1
+
+
+def test_hill_climb_is_close_to_but_never_better_than_exact():
+    rig = _rig(12)
+    frames = _frames(rig, 200, 13)
+    exact = fit_cost(frames, rig, solve(frames, rig, "exact"))
+    climb = fit_cost(frames, rig, solve(frames, rig, "hill_climb"))
+    assert np.all(climb >= exact * (1 - 1e-12))
+    assert np.median(climb / exact) < 1.05
+    coarse = fit_cost(frames, rig, solve(frames, rig, "hill_climb", start=0.5, stop=0.25))
+    assert coarse.mean() > climb.mean()  # a coarser climb stops further away
+
+
+def test_solve_reports_bad_input():
+    rig = _rig()
+    with pytest.raises(ValueError, match=r"\(T, 53, 3\).*mocap.face"):
+        solve(np.zeros((4, 55, 3)), rig)
+    with pytest.raises(ValueError, match="method must be one of"):
+        solve(np.zeros((4, 53, 3)), rig, "newton")
+    with pytest.raises(ValueError, match="no known coordinate"):
+        solve(np.full((2, 53, 3), np.nan), rig)
+    with pytest.raises(ValueError, match="stop <= start"):
+        solve(np.zeros((4, 53, 3)), rig, "hill_climb", start=0.01, stop=0.1)
+
+
+def test_from_calibration_recovers_a_linear_face():
+    rig = _rig(14)
+    poses, weights = {"neutral": np.arange(0, 20)}, [np.zeros((20, 14))]
+    for i, name in enumerate(BLENDSHAPES):
+        held = np.zeros((20, 14))
+        held[:, i] = 1.0
+        poses[name] = np.arange(20 * (i + 1), 20 * (i + 2))
+        weights.append(held)
+    face = rig.reconstruct(np.concatenate(weights))
+    xyz = np.concatenate([face, np.zeros((len(face), 2, 3))], axis=1)
+    mocap = Mocap(np.arange(1, len(face) + 1), np.arange(len(face)) / 120, xyz)
+    built = Rig.from_calibration(mocap, poses)
+    np.testing.assert_allclose(built.neutral, rig.neutral)
+    np.testing.assert_allclose(built.deltas, rig.deltas, atol=1e-12)
+    with pytest.raises(ValueError, match="poses lack"):
+        Rig.from_calibration(mocap, {"neutral": poses["neutral"]})
+
+
+def test_from_character_scales_to_the_actor():
+    rng = np.random.default_rng(15)
+    character = rng.normal(size=(53, 3))
+    deltas = rng.normal(size=(14, 53, 3))
+    actor = 3.0 * character + 5.0
+    rig = Rig.from_character(actor, deltas, character)
+    np.testing.assert_allclose(rig.deltas, 3.0 * deltas)
+    np.testing.assert_array_equal(rig.neutral, actor)
+
+
+def test_without_neutral_drops_only_the_neutral():
+    rig = _rig(16)
+    plain = rig.without_neutral()
+    np.testing.assert_array_equal(plain.neutral, 0.0)
+    np.testing.assert_array_equal(plain.deltas, rig.deltas)
+
+
+def test_jitter_and_eye_asymmetry():
+    t = np.linspace(0, 1, 200)
+    smooth = np.tile(np.sin(2 * np.pi * t)[:, None], (1, 14))
+    shaky = smooth + 0.05 * np.random.default_rng(17).choice([-1, 1], size=smooth.shape)
+    assert np.all(evaluate.jitter(shaky) > 10 * evaluate.jitter(smooth))
+    w = np.zeros((3, 14))
+    w[:, BLENDSHAPES.index("left_eye_closed")] = [0.0, 0.5, 1.0]
+    np.testing.assert_allclose(evaluate.eye_asymmetry(w), [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(
+        evaluate.weight_error(w, np.zeros((3, 14)))[BLENDSHAPES.index("left_eye_closed")], 0.5
+    )
+    with pytest.raises(ValueError, match="at least 3 frames"):
+        evaluate.jitter(np.zeros((2, 14)))
+    with pytest.raises(ValueError, match=r"shape \(T, 14\)"):
+        evaluate.eye_asymmetry(np.zeros((3, 13)))
