@@ -159,7 +159,7 @@ def _solve_sets(
     solved = np.empty((n, k))
     for lo in range(0, n, _CHUNK):  # chunks keep the gathered inverses small
         rows = slice(lo, lo + _CHUNK)
-        solved[rows] = np.einsum("nk,nkj->nj", ordered_rhs[rows], table[group[rows]])
+        solved[rows] = np.matmul(ordered_rhs[rows][:, None, :], table[group[rows]])[:, 0]
     singular = np.empty(n, dtype=bool)
     singular[order] = np.array([cache[key] is None for key in unique])[group]
     x = np.empty((n, k))
@@ -257,13 +257,14 @@ def _box_qp_exact(
     unsettled = singular.copy()
     pending = np.flatnonzero(~singular)
     for _ in range(_PDAS_ROUNDS):
-        g = w[pending] @ gram - c[pending]
-        bad = _kkt_fails(w[pending], g, tol)
-        pending, g = pending[bad], g[bad]
+        wp = w[pending]
+        g = wp @ gram - c[pending]
+        bad = _kkt_fails(wp, g, tol)
+        pending, g, wp = pending[bad], g[bad], wp[bad]
         if len(pending) == 0:
             break
         # A projected Newton step per coordinate decides the next sets.
-        z = w[pending] - g / diag
+        z = wp - g / diag
         new_low, new_high = z <= 0.0, z >= 1.0
         # sets that repeat yet still fail: leave those rows to the monotone method
         same = (new_low == low[pending]).all(axis=1) & (new_high == high[pending]).all(axis=1)
