@@ -327,3 +327,29 @@ def test_static_player_needs_no_cdn():
     assert "font-awesome" not in page and 'class="fa ' not in page
     assert "&#x25B6;" in page  # the play button is a plain character
     assert "http://" not in page and "https://" not in page
+
+
+def test_image_player_embeds_the_chosen_images():
+    images = np.zeros((30, 40, 60, 3), dtype=np.uint8)
+    images[:, :, :, 0] = np.arange(30)[:, None, None] * 8  # every image a different red
+    page = widgets.image_player(images, max_frames=10, title="test").data
+    assert len(re.findall(r"frames\[\d+\] = ", page)) == 10
+    assert "font-awesome" not in page
+    with pytest.raises(ValueError, match=r"\(T, h, w, 3\) uint8"):
+        widgets.image_player(images.astype(float))
+
+
+def test_live_image_player_renders_on_demand():
+    calls = []
+
+    def render(i):
+        calls.append(i)
+        return np.full((8, 8, 3), i, dtype=np.uint8)
+
+    player = widgets.LiveImagePlayer(render, 5, caption=lambda i: f"frame {i}")
+    first = player.image.value
+    player.slider.value = 3
+    assert calls == [0, 3] and player.image.value != first and player.info.value == "frame 3"
+    assert player.slider.max == 4
+    with pytest.raises(ValueError, match="at least 1"):
+        widgets.LiveImagePlayer(render, 0)

@@ -42,7 +42,7 @@ import hashlib
 import html
 import io
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import ipywidgets as widgets
 import numpy as np
@@ -428,6 +428,95 @@ def static_player(
     del animation
     fig.clear()
     return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
+
+
+def image_player(
+    images: np.ndarray,
+    *,
+    frames: Sequence[int] | np.ndarray | None = None,
+    max_frames: int = 80,
+    fps_display: float = 10,
+    title: str | None = None,
+    dpi: int = 100,
+    default_mode: str = "once",
+    colours: int = 64,
+) -> HTML:
+    """A static HTML player (like :func:`static_player`) over already rendered images.
+
+    ``images`` is ``(T, h, w, 3)`` uint8, e.g. from
+    :func:`retarget_lib.render.render_sequence` or
+    :func:`retarget_lib.render.figure1_sequence`; at most ``max_frames`` of
+    them (evenly spaced, or those in ``frames``) are shown at their own pixel size.
+    """
+    images = np.asarray(images)
+    if images.ndim != 4 or images.shape[3] != 3 or images.dtype != np.uint8:
+        raise ValueError(
+            f"image_player: images must be (T, h, w, 3) uint8, got {images.shape} {images.dtype}"
+        )
+    n_images, height, width = images.shape[:3]
+    chosen = choose_frames(n_images, frames, max_frames)
+    band = 24 if title else 0  # pixels for the title line
+    fig = Figure(figsize=(width / dpi, (height + band) / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, 0.0, 1.0, height / (height + band)))
+    ax.set_axis_off()
+    shown = ax.imshow(images[chosen[0]], interpolation="nearest")
+    heading = fig.suptitle("", fontsize=8, y=1 - 0.25 * band / (height + band)) if title else None
+
+    def draw(i: int) -> list:
+        shown.set_data(images[chosen[i]])
+        if heading is not None:
+            heading.set_text(f"{title}   (frame {int(chosen[i]) + 1} of {n_images})")
+        return []
+
+    draw(0)
+    animation = FuncAnimation(
+        fig, draw, frames=len(chosen), interval=1000 / fps_display, blit=False, repeat=False
+    )
+    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
+    del animation
+    fig.clear()
+    return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
+
+
+class LiveImagePlayer(widgets.VBox):
+    """A play button and slider that show ``render(frame)`` for each frame, in a kernel.
+
+    ``render`` returns an ``(h, w, 3)`` uint8 image; ``caption`` (optional)
+    returns the text shown under it. Rendering happens on demand, so long
+    sequences cost nothing until they are watched.
+    """
+
+    def __init__(
+        self,
+        render: Callable[[int], np.ndarray],
+        n_frames: int,
+        *,
+        caption: Callable[[int], str] | None = None,
+        step: int = 1,
+        min_interval_ms: int = 40,
+    ) -> None:
+        if n_frames < 1:
+            raise ValueError(f"LiveImagePlayer: n_frames must be at least 1, got {n_frames}")
+        self.render, self.caption = render, caption
+        self.play = widgets.Play(
+            value=0, min=0, max=n_frames - 1, step=step, interval=min_interval_ms
+        )
+        self.slider = widgets.IntSlider(
+            value=0, min=0, max=n_frames - 1, step=step, description="frame"
+        )
+        self.link = widgets.jslink((self.play, "value"), (self.slider, "value"))
+        self.image = widgets.Image(format="png")
+        self.info = widgets.HTML()
+        self.slider.observe(lambda change: self.show_frame(change["new"]), names="value")
+        super().__init__([widgets.HBox([self.play, self.slider]), self.image, self.info])
+        self.show_frame(0)
+
+    def show_frame(self, frame: int) -> None:
+        """Render ``frame`` and show it (and its caption)."""
+        buffer = io.BytesIO()
+        Image.fromarray(np.asarray(self.render(frame), dtype=np.uint8)).save(buffer, format="png")
+        self.image.value = buffer.getvalue()
+        self.info.value = html.escape(self.caption(frame)) if self.caption else ""
 
 
 def player(
