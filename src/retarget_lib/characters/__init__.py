@@ -1,0 +1,243 @@
+"""Three procedural blendshape characters to retarget onto: ``human``, ``cartoon``, ``beast``.
+
+The thesis drove three Unity characters (a female human, a cartoon made with an
+"anime head" slider, and a beast) with its 14 blendshape weights. These are
+stand-ins built in code from numpy and trimesh, with no asset files, so the
+book can show the same comparisons. They are stylised, not realistic: what
+matters is that at 256-512 px one can tell which eye is closed, whether the
+mouth is open, smiling or frowning, and whether the brows are up.
+
+Conventions (the same as the motion-capture data, so markers and meshes can be
+drawn side by side):
+
+* Axes: +x to the character's **left**, +y **backwards** into the head, +z up;
+  units are millimetres (roughly: the human is actor-sized, the others are
+  about the same size); the tip of the nose is at the origin. The face looks
+  towards -y, so a front camera sits at negative y looking along +y.
+* Blendshapes are per-vertex **deltas**, displacements added to the neutral:
+  ``pose(w) = vertices + w @ deltas`` with ``w`` the 14 weights in
+  ``markers.BLENDSHAPES`` order, each in [0, 1].
+* ``marker_vertex`` maps each of the 53 face markers (``markers.FACE_MARKERS``
+  order) to the vertex at the same anatomical place, so the mesh yields a
+  marker rig: :meth:`Character.marker_deltas` is the (14, 53, 3) displacement
+  of those vertices at weight 1.
+
+Example::
+
+    from retarget_lib.characters import load_character
+    beast = load_character("beast")
+    w = np.zeros(14); w[4] = 1.0          # mouth_open
+    verts = beast.pose(w)                 # (V, 3)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cache
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..markers import BLENDSHAPES, FACE_MARKERS
+from ..synth import neutral_layout
+from . import _designs
+from ._face import MIX, blendshape_deltas, build, marker_vertices, mirror_map
+
+if TYPE_CHECKING:
+    import trimesh
+
+__all__ = [
+    "CHARACTERS",
+    "UNITY_SCALE",
+    "Character",
+    "check_weights",
+    "driver_mix",
+    "load_character",
+    "unity_weights",
+]
+
+CHARACTERS: tuple[str, ...] = ("human", "cartoon", "beast")
+"""The names :func:`load_character` accepts, in the order the book shows them."""
+
+UNITY_SCALE = 100.0
+"""Unity blendshape weights run from 0 to 100 (thesis, Appendix A.2)."""
+
+_TOLERANCE = 1e-9
+
+
+def check_weights(weights: object, n: int = len(BLENDSHAPES)) -> np.ndarray:
+    """``weights`` as a float array of shape (n,) or (T, n) with values in [0, 1].
+
+    Raises ``ValueError`` for another shape, non-finite values, or values
+    outside [0, 1] by more than 1e-9 (those within are clipped).
+    """
+    w = np.asarray(weights, dtype=float)
+    if w.ndim not in (1, 2) or w.shape[-1] != n:
+        raise ValueError(f"weights must have shape ({n},) or (T, {n}), got {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError("weights must be finite (no NaN or inf)")
+    lo, hi = float(w.min(initial=0.0)), float(w.max(initial=0.0))
+    if lo < -_TOLERANCE or hi > 1.0 + _TOLERANCE:
+        raise ValueError(
+            f"weights must lie in [0, 1] (got min {lo:.6g}, max {hi:.6g}); "
+            "clip model predictions first, e.g. np.clip(w, 0, 1)"
+        )
+    return np.clip(w, 0.0, 1.0)
+
+
+def unity_weights(weights: object) -> np.ndarray:
+    """Weights in [0, 1] as the 0..100 values a Unity ``SkinnedMeshRenderer`` expects.
+
+    The thesis's Unity script (Appendix A.2) reads weights in [0, 1] and
+    multiplies them by 100 before setting each blendshape. Accepts (14,) or
+    (T, 14); raises ``ValueError`` like :meth:`Character.pose`.
+    """
+    return check_weights(weights) * UNITY_SCALE
+
+
+@dataclass(frozen=True, eq=False)
+class Character:
+    """A blendshape character: neutral mesh, 14 deltas, colours and a marker map.
+
+    Attributes:
+        name: ``"human"``, ``"cartoon"`` or ``"beast"`` (or your own).
+        vertices: (V, 3) float neutral positions, mm, mocap axes (see the module).
+        faces: (F, 3) int triangles, counter-clockwise seen from outside.
+        deltas: (14, V, 3) float displacement of every vertex at weight 1.
+        colours: (V, 4) uint8 RGBA albedo per vertex.
+        marker_vertex: (53,) int vertex of each face marker, ``FACE_MARKERS`` order.
+        parts: part name -> vertex indices (``"head"``, ``"eyeball"``, ``"lid_upper_l"``...).
+        mirror: (V,) int index of each vertex's mirror image across x = 0 (the
+            meshes are left/right symmetric), or ``None`` if unknown.
+        frame: (2, 3) corners of the box a front camera should frame.
+        shading: ``"soft"`` or ``"toon"``, a hint for renderers.
+        description: one line for people.
+    """
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    deltas: np.ndarray
+    colours: np.ndarray
+    marker_vertex: np.ndarray
+    parts: Mapping[str, np.ndarray] = field(default_factory=dict)
+    mirror: np.ndarray | None = None
+    frame: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    shading: str = "soft"
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        v, d = self.vertices, self.deltas
+        if v.ndim != 2 or v.shape[1] != 3:
+            raise ValueError(f"vertices must be (V, 3), got {v.shape}")
+        if d.shape != (len(BLENDSHAPES), *v.shape):
+            raise ValueError(f"deltas must be (14, {len(v)}, 3), got {d.shape}")
+        if self.colours.shape != (len(v), 4) or self.colours.dtype != np.uint8:
+            raise ValueError(f"colours must be (V, 4) uint8, got {self.colours.shape}")
+        if self.marker_vertex.shape != (len(FACE_MARKERS),):
+            raise ValueError(f"marker_vertex must be (53,), got {self.marker_vertex.shape}")
+        if self.faces.min() < 0 or self.faces.max() >= len(v):
+            raise ValueError("faces index vertices that do not exist")
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices)
+
+    def pose(self, weights: object) -> np.ndarray:
+        """Vertices for weights (14,) -> (V, 3), or (T, 14) -> (T, V, 3)."""
+        w = check_weights(weights)
+        flat = self.deltas.reshape(len(BLENDSHAPES), -1)
+        out = self.vertices.reshape(-1) + w @ flat
+        return out.reshape(*w.shape[:-1], *self.vertices.shape)
+
+    def marker_positions(self, weights: object = None) -> np.ndarray:
+        """The 53 marker vertices: (53, 3) at neutral or for (14,), (T, 53, 3) for (T, 14)."""
+        idx = self.marker_vertex
+        if weights is None:
+            return self.vertices[idx].copy()
+        w = check_weights(weights)
+        d = self.deltas[:, idx].reshape(len(BLENDSHAPES), -1)
+        out = self.vertices[idx].reshape(-1) + w @ d
+        return out.reshape(*w.shape[:-1], len(idx), 3)
+
+    def marker_deltas(self) -> np.ndarray:
+        """(14, 53, 3) displacement of each marker vertex at weight 1: a marker rig."""
+        return self.deltas[:, self.marker_vertex].copy()
+
+    def unity_weights(self, weights: object) -> np.ndarray:
+        """``weights`` x 100, the range of Unity blendshapes (see :func:`unity_weights`)."""
+        return unity_weights(weights)
+
+    def to_trimesh(self, weights: object = None) -> trimesh.Trimesh:
+        """The (posed) mesh as a ``trimesh.Trimesh`` with vertex colours (not merged or fixed)."""
+        import trimesh
+
+        verts = self.vertices if weights is None else self.pose(weights)
+        if verts.ndim != 2:
+            raise ValueError("to_trimesh takes one frame of weights, shape (14,)")
+        return trimesh.Trimesh(
+            vertices=verts, faces=self.faces, vertex_colors=self.colours, process=False
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Character({self.name!r}, {self.n_vertices} vertices, {len(self.faces)} faces, "
+            f"{len(BLENDSHAPES)} blendshapes)"
+        )
+
+
+_FRAMED = ("head", "hair", "horn", "ear", "eyeball")
+
+
+def _from_design(design: _designs.Design) -> Character:
+    face = build(design)
+    verts, faces, rgb = face.mesh.arrays()
+    mirror = mirror_map(face)
+    markers = marker_vertices(face, neutral_layout()[: len(FACE_MARKERS)], verts, mirror)
+    deltas = blendshape_deltas(face)
+    colours = np.concatenate(
+        [
+            np.round(np.clip(rgb, 0, 1) * 255).astype(np.uint8),
+            np.full((len(verts), 1), 255, np.uint8),
+        ],
+        axis=1,
+    )
+    parts = {name: face.mesh.part(name) for name in face.mesh.ranges}
+    framed = np.concatenate([parts[p] for p in _FRAMED if p in parts])
+    box = np.array([verts[framed].min(axis=0), verts[framed].max(axis=0)])
+    box[:, 2] = design.view
+    for arr in (verts, faces, deltas, colours, markers, box, mirror, *parts.values()):
+        arr.setflags(write=False)
+    return Character(
+        name=design.name,
+        vertices=verts,
+        faces=faces,
+        deltas=deltas,
+        colours=colours,
+        marker_vertex=markers,
+        parts=MappingProxyType(parts),
+        mirror=mirror,
+        frame=box,
+        shading=design.shading,
+        description=design.description,
+    )
+
+
+_FACTORIES = {"human": _designs.human, "cartoon": _designs.cartoon, "beast": _designs.beast}
+
+
+@cache
+def load_character(name: str) -> Character:
+    """Build (once; later calls return the same object) the character called ``name``."""
+    try:
+        factory = _FACTORIES[name]
+    except KeyError:
+        raise ValueError(f"unknown character {name!r}; choose one of {CHARACTERS}") from None
+    return _from_design(factory())
+
+
+def driver_mix() -> dict[str, dict[str, float]]:
+    """Each blendshape's mix of drivers (for documentation and tests)."""
+    return {k: dict(v) for k, v in MIX.items()}
