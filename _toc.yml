@@ -11,6 +11,7 @@ parts:
     numbered: true
     chapters:
       - file: book/solve
+      - file: book/characters
   - caption: "Back matter"
     chapters:
       - file: book/bibliography
