@@ -114,57 +114,64 @@ def _masked_systems(gram: np.ndarray, free: np.ndarray) -> np.ndarray:
     return system + np.eye(k) * (~free)[:, :, None]
 
 
+class _Inverses:
+    """Inverses of the masked systems of one ``G``, one per pair of sets, kept across rounds.
+
+    ``table[i]`` is the inverse for the pair of sets registered as ``i`` (zeros,
+    with ``singular[i]`` set, when that sub-problem is singular).
+    """
+
+    def __init__(self, gram: np.ndarray) -> None:
+        k = len(gram)
+        self.gram = gram
+        self.index: dict[int, int] = {}
+        self.table = np.zeros((0, k, k))
+        self.singular = np.zeros(0, dtype=bool)
+
+    def lookup(self, keys: list[int], free: np.ndarray) -> np.ndarray:
+        """Table rows for ``keys`` (with their ``free`` masks), inverting the new ones in one batch."""
+        new = [u for u, key in enumerate(keys) if key not in self.index]
+        if new:
+            systems = _masked_systems(self.gram, free[new])
+            bad = np.zeros(len(new), dtype=bool)
+            try:
+                inverses = np.linalg.inv(systems)
+            except np.linalg.LinAlgError:
+                inverses = np.zeros_like(systems)
+                for j, system in enumerate(systems):
+                    try:
+                        inverses[j] = np.linalg.inv(system)
+                    except np.linalg.LinAlgError:
+                        bad[j] = True
+            first = len(self.table)
+            self.table = np.concatenate([self.table, inverses])
+            self.singular = np.concatenate([self.singular, bad])
+            self.index.update((keys[u], first + j) for j, u in enumerate(new))
+        return np.array([self.index[key] for key in keys], dtype=np.intp)
+
+
 def _solve_sets(
-    gram: np.ndarray,
-    c: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-    cache: dict[int, np.ndarray | None],
+    c: np.ndarray, low: np.ndarray, high: np.ndarray, inverses: _Inverses
 ) -> tuple[np.ndarray, np.ndarray]:
     """Solve every row with its low/high weights fixed and the rest free.
 
-    Rows are sorted by their sets; each distinct pair of sets gets one inverse
-    of its masked system, applied to its contiguous block of rows. Inverses
-    are kept in ``cache`` (one per pair of sets, ``None`` when singular) and
-    the missing ones computed in one batched call. Returns the weights and a
-    mask of rows whose free sub-problem was singular.
+    Each distinct pair of sets needs one inverse of its masked system
+    (:class:`_Inverses` keeps them); every row is then one small product.
+    Returns the weights and a mask of rows whose free sub-problem was singular.
     """
     n, k = c.shape
     fixed = np.where(high, 1.0, 0.0)
     free = ~(low | high)
-    rhs = np.where(free, c - fixed @ gram, 0.0)  # the weights fixed at 1 move to the right
+    rhs = np.where(free, c - fixed @ inverses.gram, 0.0)  # weights fixed at 1 move to the right
     bits = 1 << np.arange(k, dtype=np.int64)
     keys = (low.astype(np.int64) @ bits) | ((high.astype(np.int64) @ bits) << k)
-    order = np.argsort(keys, kind="stable")
-    sorted_keys = keys[order]
-    starts = np.flatnonzero(np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1]]))
-    ends = np.append(starts[1:], n)
-    unique = sorted_keys[starts].tolist()
-    new = [u for u, key in enumerate(unique) if key not in cache]
-    if new:
-        systems = _masked_systems(gram, free[order[starts[new]]])
-        try:
-            inverses = list(np.linalg.inv(systems))
-        except np.linalg.LinAlgError:
-            inverses = []
-            for system in systems:
-                try:
-                    inverses.append(np.linalg.inv(system))
-                except np.linalg.LinAlgError:
-                    inverses.append(None)
-        cache.update(zip((unique[u] for u in new), inverses, strict=True))
-    ordered_rhs = rhs[order]
-    table = np.stack([np.zeros((k, k)) if cache[key] is None else cache[key] for key in unique])
-    group = np.repeat(np.arange(len(unique)), ends - starts)
+    unique, first, group = np.unique(keys, return_index=True, return_inverse=True)
+    rows_of = inverses.lookup(unique.tolist(), free[first])[group.ravel()]
     solved = np.empty((n, k))
     for lo in range(0, n, _CHUNK):  # chunks keep the gathered inverses small
-        rows = slice(lo, lo + _CHUNK)
-        solved[rows] = np.matmul(ordered_rhs[rows][:, None, :], table[group[rows]])[:, 0]
-    singular = np.empty(n, dtype=bool)
-    singular[order] = np.array([cache[key] is None for key in unique])[group]
-    x = np.empty((n, k))
-    x[order] = solved
-    return np.where(free, x, fixed), singular
+        part = slice(lo, lo + _CHUNK)
+        solved[part] = np.matmul(rhs[part][:, None, :], inverses.table[rows_of[part]])[:, 0]
+    return np.where(free, solved, fixed), inverses.singular[rows_of]
 
 
 def _primal_active_set(
@@ -173,7 +180,7 @@ def _primal_active_set(
     w: np.ndarray,
     tol: float,
     max_steps: int,
-    cache: dict[int, np.ndarray | None],
+    inverses: _Inverses,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Finish rows with the classic (primal, feasible, monotone) active-set method.
 
@@ -194,7 +201,7 @@ def _primal_active_set(
         if len(todo) == 0:
             break
         wt, lo, hi = w[todo], low[todo], high[todo]
-        target, singular = _solve_sets(gram, c[todo], lo, hi, cache)
+        target, singular = _solve_sets(c[todo], lo, hi, inverses)
         step = target - wt
         moving = np.abs(step).max(axis=1) > 1e-13
         # rows at their sub-problem optimum: optimal, or free the worst fixed weight
@@ -230,7 +237,7 @@ def _box_qp_exact(
     gram: np.ndarray,
     c: np.ndarray,
     guess: np.ndarray | None = None,
-    cache: dict[int, np.ndarray | None] | None = None,
+    inverses: _Inverses | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Minimise ``w^T G w - 2 c^T w`` over [0, 1]^k for every row of ``c``.
 
@@ -238,11 +245,11 @@ def _box_qp_exact(
     the first sets of weights held at 0 and at 1; without it the first sets
     come from the clipped unconstrained solution. Returns the weights and a
     mask of rows that the active-set iterations could not settle (to be
-    finished by a reference solver). ``cache`` shares inverses between calls
-    with the same ``G`` (see :func:`_solve_sets`).
+    finished by a reference solver). ``inverses`` shares the inverted
+    sub-problems between calls with the same ``G``.
     """
     n, k = c.shape
-    cache = {} if cache is None else cache
+    inverses = _Inverses(gram) if inverses is None else inverses
     scale = max(1.0, float(np.abs(c).max(initial=0.0)), float(np.abs(gram).max()))
     tol = 1e-10 * scale
     diag = np.diag(gram).copy()
@@ -253,7 +260,7 @@ def _box_qp_exact(
         except np.linalg.LinAlgError:
             guess = np.zeros((n, k))
     low, high = guess <= 0.0, guess >= 1.0
-    w, singular = _solve_sets(gram, c, low, high, cache)
+    w, singular = _solve_sets(c, low, high, inverses)
     unsettled = singular.copy()
     pending = np.flatnonzero(~singular)
     for _ in range(_PDAS_ROUNDS):
@@ -271,7 +278,7 @@ def _box_qp_exact(
         unsettled[pending[same]] = True
         pending, new_low, new_high = pending[~same], new_low[~same], new_high[~same]
         low[pending], high[pending] = new_low, new_high
-        solved, singular = _solve_sets(gram, c[pending], new_low, new_high, cache)
+        solved, singular = _solve_sets(c[pending], new_low, new_high, inverses)
         w[pending] = solved
         unsettled[pending[singular]] = True
         pending = pending[~singular]
@@ -279,7 +286,7 @@ def _box_qp_exact(
         unsettled[pending] = True
     rest = np.flatnonzero(unsettled)
     if len(rest):
-        w[rest], left = _primal_active_set(gram, c[rest], w[rest], tol, _ACTIVE_SET_STEPS, cache)
+        w[rest], left = _primal_active_set(gram, c[rest], w[rest], tol, _ACTIVE_SET_STEPS, inverses)
         unsettled[:] = False
         unsettled[rest[left]] = True
     return np.clip(w, 0.0, 1.0), unsettled
@@ -298,10 +305,10 @@ def _exact_with_warm_start(
     if n < 4 * stride:
         return _box_qp_exact(gram, c)
     pick = np.arange(0, n, stride)
-    cache: dict[int, np.ndarray | None] = {}
-    seed, _ = _box_qp_exact(gram, c[pick], cache=cache)  # only a guess: unsettled rows do no harm
+    inverses = _Inverses(gram)
+    seed, _ = _box_qp_exact(gram, c[pick], inverses=inverses)  # a guess: unsettled rows do no harm
     nearest = np.minimum(np.round(np.arange(n) / stride).astype(np.intp), len(pick) - 1)
-    return _box_qp_exact(gram, c, guess=seed[nearest], cache=cache)
+    return _box_qp_exact(gram, c, guess=seed[nearest], inverses=inverses)
 
 
 def _hill_climb(gram: np.ndarray, c: np.ndarray, start: float, stop: float) -> np.ndarray:
