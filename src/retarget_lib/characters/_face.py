@@ -38,7 +38,9 @@ from ._mesh import (
     gauss,
     grid_faces,
     inverse_cdf_samples,
+    orient_faces,
     smoothstep,
+    unit_sphere,
     vertex_normals,
 )
 
@@ -436,19 +438,9 @@ def _eyeball(e: EyeSpec, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     rings += [e.iris - 0.6, e.iris + 0.4]
     rings += list(np.linspace(e.iris + 6.0, 176.0, 12))
     alpha = np.array(sorted(rings)) * DEG
-    tau = np.linspace(0.0, 2.0 * np.pi, 40, endpoint=False)
-    aa, tt = np.meshgrid(alpha, tau, indexing="ij")
-    u = np.stack([np.sin(aa) * np.cos(tt), -np.cos(aa), np.sin(aa) * np.sin(tt)], axis=-1)
-    u = u.reshape(-1, 3)
-    verts = np.concatenate([[[0.0, -1.0, 0.0]], u, [[0.0, 1.0, 0.0]]]) * e.radius + centre
-    n_r, n_c = aa.shape
-    faces = grid_faces(n_r, n_c, wrap=True) + 1
-    j = np.arange(n_c)
-    fan_front = np.stack([np.zeros(n_c, int), 1 + j, 1 + (j + 1) % n_c], axis=1)
-    last = 1 + (n_r - 1) * n_c
-    fan_back = np.stack([np.full(n_c, len(verts) - 1), last + (j + 1) % n_c, last + j], axis=1)
-    faces = np.concatenate([fan_front, faces, fan_back])
-    faces = _orient(verts, faces, verts - centre)
+    unit, faces = unit_sphere(0, 40, theta=alpha)
+    # poles on -y (the front) and +y: (x, y, z) -> (x, -z, y), a rotation, so faces stay outward
+    verts = unit[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0]) * e.radius + centre
 
     # Colours from the angle to the front and, for a slit, the shape of the pupil.
     v = (verts - centre) / e.radius
@@ -482,14 +474,6 @@ def _eyeball(e: EyeSpec, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     return verts, faces, col
 
 
-def _orient(verts: np.ndarray, faces: np.ndarray, outward: np.ndarray) -> np.ndarray:
-    """Flip the winding if most faces point against ``outward`` (per-vertex reference)."""
-    tri = verts[faces]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    ref = outward[faces].mean(axis=1)
-    return faces if np.sum(np.einsum("ij,ij->i", fn, ref)) >= 0 else faces[:, ::-1].copy()
-
-
 def _build_eyes(f: Face) -> None:
     d = f.design
     e = d.eye
@@ -506,7 +490,7 @@ def _build_eyes(f: Face) -> None:
     for which in ("upper", "lower"):
         v = _lid_positions(f, which, up0, low0)
         n_rows = v.shape[0] // len(beta)
-        faces = _orient(v, grid_faces(n_rows, len(beta)), v - centre)
+        faces = orient_faces(v, grid_faces(n_rows, len(beta)), v - centre)
         margin, end, line = (up0, 200.0, e.lash) if which == "upper" else (low0, -200.0, 1.6)
         # Angle of every vertex from its margin (row-major like the vertices).
         dist = np.abs(_lid_angles(margin, end, line) - margin[:, None]).T.reshape(-1)
@@ -558,7 +542,7 @@ def _build_brows(f: Face) -> None:
     py = f.skin_depth(px.reshape(-1), pz.reshape(-1)).reshape(px.shape) - bulge[:, None]
     verts = np.stack([px, py, pz], axis=-1).reshape(-1, 3)
     faces = grid_faces(n_across, n_along)
-    faces = _orient(verts, faces, np.tile([0.0, -1.0, 0.0], (len(verts), 1)))
+    faces = orient_faces(verts, faces, np.tile([0.0, -1.0, 0.0], (len(verts), 1)))
     col = np.tile(np.array(b.colour), (len(verts), 1))
     shade = 0.85 + 0.15 * (1.0 - np.abs(np.repeat(v, n_along)) * 2.0)
     col *= shade[:, None]
@@ -574,7 +558,7 @@ def _sheet(
     yy = depth(xx, zz)
     verts = np.stack([xx, yy, zz], axis=-1).reshape(-1, 3)
     faces = grid_faces(len(zs), len(xs))
-    faces = _orient(verts, faces, np.tile([0.0, -1.0, 0.0], (len(verts), 1)))
+    faces = orient_faces(verts, faces, np.tile([0.0, -1.0, 0.0], (len(verts), 1)))
     return verts, faces
 
 

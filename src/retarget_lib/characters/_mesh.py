@@ -184,9 +184,17 @@ class Assembly:
         )
 
 
-def unit_sphere(n_lat: int, n_lon: int) -> tuple[np.ndarray, np.ndarray]:
-    """A latitude/longitude unit sphere with poles on +z and -z, faces wound outwards."""
-    theta = np.linspace(0.0, np.pi, n_lat + 1)[1:-1]
+def unit_sphere(
+    n_lat: int, n_lon: int, theta: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A latitude/longitude unit sphere with poles on +z and -z, faces wound outwards.
+
+    ``theta`` gives the polar angles of the rings (strictly between 0 and pi)
+    instead of ``n_lat`` evenly spaced bands. Vertices are the +z pole, the
+    rings (ring by ring, ``n_lon`` each), then the -z pole.
+    """
+    if theta is None:
+        theta = np.linspace(0.0, np.pi, n_lat + 1)[1:-1]
     phi = np.linspace(0.0, 2.0 * np.pi, n_lon, endpoint=False)
     tt, pp = np.meshgrid(theta, phi, indexing="ij")
     ring = np.stack([np.sin(tt) * np.cos(pp), np.sin(tt) * np.sin(pp), np.cos(tt)], -1)
@@ -198,11 +206,15 @@ def unit_sphere(n_lat: int, n_lon: int) -> tuple[np.ndarray, np.ndarray]:
     last = 1 + (n_r - 1) * n_lon
     bottom = np.stack([np.full(n_lon, len(verts) - 1), last + (j + 1) % n_lon, last + j], axis=1)
     faces = np.concatenate([top, faces, bottom])
+    return verts, orient_faces(verts, faces, verts)
+
+
+def orient_faces(verts: np.ndarray, faces: np.ndarray, outward: np.ndarray) -> np.ndarray:
+    """Flip the winding if most faces point against ``outward`` (per-vertex reference)."""
     tri = verts[faces]
     fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    if np.sum(np.einsum("ij,ij->i", fn, tri.mean(axis=1))) < 0:
-        faces = faces[:, ::-1].copy()
-    return verts, faces
+    ref = outward[faces].mean(axis=1)
+    return faces if np.sum(np.einsum("ij,ij->i", fn, ref)) >= 0 else faces[:, ::-1].copy()
 
 
 def frame_from(axis: np.ndarray, up: np.ndarray) -> np.ndarray:
