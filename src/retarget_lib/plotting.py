@@ -22,7 +22,6 @@ from typing import Literal
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.colors import to_rgba
 from matplotlib.legend import Legend
 
 from .markers import (
@@ -475,8 +474,3 @@ def plot_weights(
     ax.set_xlabel("time (s)", fontsize=_SMALL)
     _style(ax)
     return ax
-
-
-def expression_colour(label: str) -> tuple[float, float, float, float]:
-    """The RGBA colour ``plot_timeline`` uses for an expression label."""
-    return to_rgba(EXPRESSION_COLOURS[normalise_expression(label)])

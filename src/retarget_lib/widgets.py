@@ -191,7 +191,14 @@ def _offline_icons(page: str) -> str:
 
 
 class LivePlayer(widgets.VBox):
-    """An ipywidgets frame player; build it with ``live_player``.
+    """A widget that plays and scrubs through the frames of ``xyz`` (T, M, 3) in a kernel.
+
+    ``values`` maps names to per-frame arrays (T,) shown beside the face
+    (blendshape weights, cleaning flags). ``time`` defaults to frame / ``fps``.
+    The Play button advances ``step`` frames per tick, at real time or at most
+    one tick per ``min_interval_ms`` (default 40 ms), whichever is slower.
+    ``view`` is ``"3d"``, ``"front"`` or ``"side"``. Building it needs no
+    frontend; the slider redraws only while a kernel runs.
 
     Parts: ``play`` (``ipywidgets.Play``, jslinked to ``slider``), ``slider``
     (``IntSlider`` over frames), ``image`` (``ipywidgets.Image`` holding the
@@ -284,42 +291,8 @@ class LivePlayer(widgets.VBox):
         )
 
 
-def live_player(
-    xyz: np.ndarray,
-    names: Sequence[str] | None = None,
-    values: Mapping[str, Sequence[float]] | None = None,
-    time: Sequence[float] | None = None,
-    fps: float = IEMOCAP_FPS,
-    step: int = 1,
-    view: View = "3d",
-    title: str | None = None,
-    *,
-    figsize: tuple[float, float] = (3.6, 3.2),
-    dpi: int = 90,
-    min_interval_ms: int = 40,
-) -> LivePlayer:
-    """A widget that plays and scrubs through the frames of ``xyz`` (T, M, 3) in a kernel.
-
-    ``values`` maps names to per-frame arrays (T,) shown beside the face
-    (blendshape weights, cleaning flags). ``time`` defaults to frame / ``fps``.
-    The Play button advances ``step`` frames per tick, at real time or at most
-    one tick per ``min_interval_ms`` (default 40 ms), whichever is slower.
-    ``view`` is ``"3d"``, ``"front"`` or ``"side"``. Building it needs no
-    frontend; the slider redraws only while a kernel runs.
-    """
-    return LivePlayer(
-        xyz,
-        names,
-        values,
-        time,
-        fps,
-        step,
-        view,
-        title,
-        figsize=figsize,
-        dpi=dpi,
-        min_interval_ms=min_interval_ms,
-    )
+live_player = LivePlayer
+"""The live player under the name the chapters use: ``live_player(xyz, names, values, time, ...)``."""
 
 
 # ---------------------------------------------------------------- static player
