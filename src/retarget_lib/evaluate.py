@@ -1,6 +1,16 @@
-"""Measures of retargeted weights that the thesis's cost cannot see.
+"""How good retargeted weights are: the thesis's cost, and what that cost cannot see.
 
-The thesis noticed two faults by eye: solved weights *shake* (section 5.1,
+**The cost** (sections 5 and 6.1 of the thesis): predicted weights are turned
+back into marker positions through the rig, and the Euclidean distance from
+each reconstructed marker to the captured one is summed, over the frames of a
+test sequence and over the markers of a region (eyes, brows and mouth of
+Table 1) or of the whole face (all 53 markers, the "total"). Lower is better;
+the unit is mm summed over marker-frames, so the numbers grow with the length
+of the sequence. :func:`marker_distances` gives the per-frame, per-marker
+distances, :func:`cost` their sums by region, and :func:`cost_table` one row
+per expression plus the total row, the layout of the thesis's Tables 3 and 6.
+
+**Faults by eye.** The thesis noticed two faults by eye: solved weights *shake* (section 5.1,
 eyelids, mouth and brows tremble from frame to frame) and the eyes close *out
 of step* (one eye half closed while the other is open). Both are measured
 here so that the solve, the RBFN and the RNN can be compared on them:
@@ -16,9 +26,22 @@ any estimate with them directly.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
-from .markers import BLENDSHAPES
+from .markers import BLENDSHAPES, EXPRESSIONS, FACE_MARKERS, REGIONS
+from .rig import Rig
+
+COST_REGIONS: tuple[str, ...] = ("eyes", "brows", "mouth", "total")
+"""The columns of the thesis's cost tables: three regions of Table 1 and the whole face."""
+
+_REGION_ROWS = {
+    **{
+        r: np.array([FACE_MARKERS.index(m) for m in REGIONS[r]]) for r in ("eyes", "brows", "mouth")
+    },
+    "total": np.arange(len(FACE_MARKERS)),
+}
 
 _LEFT_EYE = BLENDSHAPES.index("left_eye_closed")
 _RIGHT_EYE = BLENDSHAPES.index("right_eye_closed")
@@ -53,3 +76,55 @@ def weight_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
             f"estimate and truth must have the same shape, got {e.shape} and {t.shape}"
         )
     return np.abs(e - t).mean(axis=0)
+
+
+def marker_distances(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> np.ndarray:
+    """``(T, 53)``: the distance (mm) from each rig-reconstructed marker to the captured one.
+
+    Args:
+        weights: ``(T, 14)`` predicted blendshape weights.
+        frames: ``(T, 53, 3)`` the captured (cleaned) face markers of the same frames.
+        rig: the rig that turns weights back into marker positions.
+    """
+    w = _weights(weights)
+    f = np.asarray(frames, dtype=np.float64)
+    if f.shape != (len(w), len(FACE_MARKERS), 3):
+        raise ValueError(
+            f"frames must have shape ({len(w)}, {len(FACE_MARKERS)}, 3) to match the weights, "
+            f"got {f.shape}"
+        )
+    bad = np.flatnonzero(~np.isfinite(f).reshape(len(f), -1).all(axis=1))
+    if len(bad):
+        raise ValueError(
+            f"frames has missing or infinite coordinates in {len(bad)} frames (first: {bad[0]}); "
+            "clean the motion capture before computing the cost"
+        )
+    return np.linalg.norm(rig.reconstruct(w) - f, axis=2)
+
+
+def cost(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> dict[str, float]:
+    """The thesis's cost of one sequence: summed marker distances per region of ``COST_REGIONS``."""
+    d = marker_distances(weights, frames, rig)
+    return {r: float(d[:, rows].sum()) for r, rows in _REGION_ROWS.items()}
+
+
+def cost_table(
+    weights: Mapping[str, np.ndarray], frames: Mapping[str, np.ndarray], rig: Rig
+) -> dict[str, dict[str, float]]:
+    """The cost of each expression's sequence and their sum, as ``table[row][region]``.
+
+    ``weights`` and ``frames`` map each expression (in ``EXPRESSIONS`` order when
+    present, then any others as given) to its predicted weights and captured
+    frames; the rows are those expressions and ``"total"``, the columns
+    ``COST_REGIONS``.
+    """
+    if set(weights) != set(frames):
+        raise ValueError(
+            f"weights and frames must cover the same sequences, got {sorted(weights)} and {sorted(frames)}"
+        )
+    order = [e for e in EXPRESSIONS if e in weights] + [e for e in weights if e not in EXPRESSIONS]
+    if "total" in order:
+        raise ValueError("'total' is the name of the sum row; name the sequences otherwise")
+    table = {e: cost(weights[e], frames[e], rig) for e in order}
+    table["total"] = {r: sum(table[e][r] for e in order) for r in COST_REGIONS}
+    return table

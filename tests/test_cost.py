@@ -1,0 +1,70 @@
+"""The thesis's cost (sections 5 and 6.1): rig reconstruction, distances by region, tables."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from retarget_lib import evaluate
+from retarget_lib.markers import FACE_MARKERS, REGIONS
+from retarget_lib.rig import Rig
+
+
+def _rig(seed: int = 0) -> Rig:
+    rng = np.random.default_rng(seed)
+    return Rig(rng.normal(0, 40, size=(53, 3)), rng.normal(0, 3, size=(14, 53, 3)))
+
+
+def test_perfect_weights_cost_nothing():
+    rig = _rig()
+    w = np.random.default_rng(1).uniform(size=(20, 14))
+    assert evaluate.cost(w, rig.reconstruct(w), rig) == pytest.approx(
+        dict.fromkeys(evaluate.COST_REGIONS, 0.0), abs=1e-9
+    )
+
+
+def test_cost_sums_euclidean_distances_per_region():
+    rig = _rig()
+    w = np.zeros((4, 14))
+    frames = rig.reconstruct(w).copy()
+    mouth = FACE_MARKERS.index("Mou1")
+    eye = FACE_MARKERS.index("RLID")
+    cheek = FACE_MARKERS.index("LC1")  # in no cost region: counts in the total only
+    frames[:, mouth] += [3.0, 4.0, 0.0]  # 5 mm each frame
+    frames[2, eye] += [0.0, 0.0, -2.0]
+    frames[1, cheek] += [1.0, 0.0, 0.0]
+    c = evaluate.cost(w, frames, rig)
+    assert c == pytest.approx({"eyes": 2.0, "brows": 0.0, "mouth": 20.0, "total": 23.0})
+    d = evaluate.marker_distances(w, frames, rig)
+    assert d.shape == (4, 53) and d[0, mouth] == pytest.approx(5.0)
+    assert set(REGIONS) >= {"eyes", "brows", "mouth"}
+
+
+def test_cost_table_has_one_row_per_expression_and_a_total():
+    rig = _rig()
+    rng = np.random.default_rng(2)
+    weights = {e: rng.uniform(size=(10, 14)) for e in ("sad", "angry")}
+    frames = {
+        e: rig.reconstruct(w) + rng.normal(0, 1, size=(10, 53, 3)) for e, w in weights.items()
+    }
+    table = evaluate.cost_table(weights, frames, rig)
+    assert list(table) == ["angry", "sad", "total"]
+    for r in evaluate.COST_REGIONS:
+        assert table["total"][r] == pytest.approx(table["angry"][r] + table["sad"][r])
+    assert table["sad"] == evaluate.cost(weights["sad"], frames["sad"], rig)
+
+
+def test_cost_rejects_mismatched_or_missing_input():
+    rig = _rig()
+    w = np.zeros((5, 14))
+    frames = rig.reconstruct(w)
+    with pytest.raises(ValueError, match=r"frames must have shape \(5, 53, 3\)"):
+        evaluate.cost(w, frames[:4], rig)
+    holes = frames.copy()
+    holes[3, 7, 0] = np.nan
+    with pytest.raises(ValueError, match=r"1 frames \(first: 3\); clean"):
+        evaluate.cost(w, holes, rig)
+    with pytest.raises(ValueError, match="same sequences"):
+        evaluate.cost_table({"angry": w}, {"sad": frames}, rig)
+    with pytest.raises(ValueError, match="name of the sum row"):
+        evaluate.cost_table({"total": w}, {"total": frames}, rig)
