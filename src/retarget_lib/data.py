@@ -11,7 +11,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 from .iemocap import Session, open_session
+from .rig import Rig
 
 ENV_VAR = "RETARGET_DATA"
 
@@ -38,3 +41,32 @@ def is_synthetic(root: Path | None = None) -> bool:
 def book_session(sessions: tuple[int, ...] | None = (1,)) -> Session:
     """Open the book's session. The thesis uses session 1 (its female actor); so does the default."""
     return open_session(session_root(), sessions=sessions)
+
+
+def book_rig(session: Session | None = None) -> Rig:
+    """The actor's marker-space rig, built as :mod:`retarget_lib.rig` describes.
+
+    For the synthetic actor: from her calibration take. For a real session
+    (no calibration take): the neutral is the per-coordinate median of the
+    cleaned face frames labelled neutral in ``session`` (default
+    :func:`book_session`), the displacements those of the human character,
+    scaled to the actor's face.
+    """
+    from .clean import clean
+
+    session = book_session() if session is None else session
+    if is_synthetic(session.root):
+        from .synth import load_calibration
+
+        calibration, poses = load_calibration(session.root)
+        return Rig.from_calibration(clean(calibration)[0], poses)
+    from .characters import load_character
+
+    neutral = [clean(d.mocap)[0].face[d.frame_labels() == "neutral"] for d in session if d.turns]
+    frames = np.concatenate(neutral) if neutral else np.zeros((0, 53, 3))
+    if len(frames) == 0:
+        raise ValueError(f"book_rig: no frame of {session.root} is labelled neutral")
+    human = load_character("human")
+    return Rig.from_character(
+        np.median(frames, axis=0), human.marker_deltas(), human.marker_positions()
+    )
