@@ -12,6 +12,7 @@ parts:
     chapters:
       - file: book/solve
       - file: book/characters
+      - file: book/rbfn
   - caption: "Back matter"
     chapters:
       - file: book/bibliography

@@ -2,7 +2,10 @@
 
 Modules (one idea each): ``markers`` (names, regions, blendshapes), ``iemocap``
 (files), ``synth`` (the synthetic actor), ``clean`` (thesis section 4.1),
-``data`` (which session the book reads), ``plotting`` and ``widgets``
+``data`` (which session the book reads and its rig), ``rig`` and ``solve``
+(thesis section 5.1), ``protocol`` (appendix A), ``rbf`` (section 5.2),
+``evaluate`` (the cost and other measures), ``characters`` (three faces),
+``plotting`` and ``widgets``
 (figures and frame players), ``render`` (offscreen OpenGL), ``diagrams``.
 """
 
