@@ -1,0 +1,333 @@
+"""Profiles, the cross-validation runner of section 5.3, and its on-disk cache.
+
+**Profiles.** Chapters describe every experiment at the thesis's own sizes
+(:func:`thesis_config`) and run it at the sizes of a profile, chosen with the
+environment variable ``RETARGET_PROFILE``:
+
+* ``book`` (the default) scales hidden units, iterations, batch sizes and the
+  number of training windows down so that an ablation chapter executes in
+  about two minutes on a 2-core CPU;
+* ``paper`` runs the thesis's sizes unchanged (20 000 windows per expression,
+  400 to 800 hidden units, 10 000 to 100 000 iterations): hours to days on a
+  CPU, meant for a GPU (``device="cuda"``).
+
+**The runner.** :func:`cross_validate` takes an :class:`~retarget_lib.rnn.RNNConfig`
+and returns the cost of each of five folds and their total, the layout of
+Tables 7 to 16. The data are fixed by the protocol (:mod:`retarget_lib.protocol`):
+the book's session, its test sequences held out (seed 0), and from the
+training pool ``windows_per_expression`` windows of each expression, split
+into five random folds. Each fold's models are trained on the other four;
+the fold's cost is the thesis's cost (:func:`retarget_lib.evaluate.cost`) of
+the predicted weights of its windows' middle frames. All five folds train
+together in one stack.
+
+**The cache.** A result is stored as JSON under a key made of the
+configuration, the profile's sizes, the seeds, a fingerprint of the data
+(the cleaned frames, the targets and the labels) and a fingerprint of the
+library's source code, in ``RETARGET_CACHE`` (default
+``~/.cache/retarget_lib/experiments``). Chapters that run the same
+configuration share the result; a change of configuration, data or code
+gives a new key, so a stale result is never read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from dataclasses import asdict, dataclass, replace
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from . import data, evaluate, protocol
+from .markers import BLENDSHAPES
+from .rig import Rig
+from .rnn import RNNConfig, fit_many
+from .rnn.quantise import to_integers
+
+ENV_PROFILE = "RETARGET_PROFILE"
+ENV_CACHE = "RETARGET_CACHE"
+FOLDS = 5
+_RESULT_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How far a profile scales the thesis's sizes down (1 everywhere for ``paper``).
+
+    Attributes:
+        name: ``"book"`` or ``"paper"``.
+        windows_per_expression: RNN training windows per expression (20 000 in the thesis).
+        hidden: factor on hidden units.
+        first_iterations, second_iterations: factors on each stage's iterations.
+        batch: factor on both batch sizes.
+    """
+
+    name: str
+    windows_per_expression: int
+    hidden: float
+    first_iterations: float
+    second_iterations: float
+    batch: float
+
+    def scale(self, config: RNNConfig) -> RNNConfig:
+        """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
+
+        def times(value: int, factor: float) -> int:
+            return max(1, round(value * factor))
+
+        return replace(
+            config,
+            hidden=times(config.hidden, self.hidden),
+            first_iterations=times(config.first_iterations, self.first_iterations),
+            second_iterations=times(config.second_iterations, self.second_iterations),
+            first_batch=times(config.first_batch, self.batch),
+            second_batch=times(config.second_batch, self.batch),
+        )
+
+
+PROFILES: dict[str, Profile] = {
+    "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5),
+    "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0),
+}  # fmt: skip
+"""The two profiles. ``book``: 400 hidden units become 32, 10 000 iterations 300, batch 200 100."""
+
+
+def profile(name: str | None = None) -> Profile:
+    """The profile called ``name``, or the one ``RETARGET_PROFILE`` names (default ``book``)."""
+    chosen = name or os.environ.get(ENV_PROFILE) or "book"
+    if chosen not in PROFILES:
+        raise ValueError(
+            f"unknown profile {chosen!r} (from {ENV_PROFILE} or the argument); "
+            f"expected one of {sorted(PROFILES)}"
+        )
+    return PROFILES[chosen]
+
+
+def thesis_config(**changes: object) -> RNNConfig:
+    """Section 5.3.1's setup at the thesis's sizes (ceil, LSTM, 2 time steps, 400 units ...), changed."""
+    return replace(RNNConfig(), **changes)
+
+
+@dataclass(frozen=True)
+class CVResult:
+    """The result of one cross-validation run.
+
+    Attributes:
+        config: the configuration that was trained (at the profile's sizes).
+        profile: the profile's name.
+        folds: per fold, the cost by region (``evaluate.COST_REGIONS``).
+        solved: per fold, the cost of the solved weights themselves (the floor).
+        counts: ``(101,)`` how often each weight 0..100 (hundredths) was
+            predicted, over all folds and blendshapes (Table 5 shows 0..9).
+        target_counts: the same count for the solved targets of the test windows.
+        windows: training windows per expression.
+        train_s, predict_s: seconds spent training and predicting (all folds).
+        cached: whether this result was read from the cache.
+    """
+
+    config: RNNConfig
+    profile: str
+    folds: tuple[dict[str, float], ...]
+    solved: tuple[dict[str, float], ...]
+    counts: tuple[int, ...]
+    target_counts: tuple[int, ...]
+    windows: int
+    train_s: float
+    predict_s: float
+    cached: bool = False
+
+    @property
+    def fold_totals(self) -> np.ndarray:
+        """``(5,)``: each fold's total cost (all 53 markers)."""
+        return np.array([f["total"] for f in self.folds])
+
+    @property
+    def total(self) -> float:
+        """The sum over the folds, the thesis's "Total" row."""
+        return float(self.fold_totals.sum())
+
+    def column(self) -> list[float]:
+        """Folds 1-5 and the total: one column of Tables 7 to 16."""
+        return [*self.fold_totals.tolist(), self.total]
+
+
+@dataclass(frozen=True, eq=False)
+class RunData:
+    """What the runner trains and scores on: a corpus, its rig, and a fingerprint of both."""
+
+    corpus: protocol.Corpus
+    rig: Rig
+    fingerprint: str
+
+    @classmethod
+    def of(cls, corpus: protocol.Corpus, rig: Rig) -> RunData:
+        """Wrap a corpus and rig, fingerprinting the frames, targets, labels and rig."""
+        digest = hashlib.sha256()
+        for arr in (
+            corpus.frames,
+            corpus.weights,
+            corpus.labels.astype("U10"),
+            rig.neutral,
+            rig.deltas,
+        ):
+            digest.update(np.ascontiguousarray(arr).tobytes())
+        return cls(corpus, rig, digest.hexdigest()[:16])
+
+
+@cache
+def book_data() -> RunData:
+    """The book's session (``retarget_lib.data``), cleaned and solved, once per process."""
+    session = data.book_session()
+    rig = data.book_rig(session)
+    return RunData.of(protocol.Corpus.from_session(session, rig), rig)
+
+
+@cache
+def code_fingerprint() -> str:
+    """A hash of the library's source files: any code change gives new cache keys."""
+    digest = hashlib.sha256()
+    root = Path(__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def window_steps(config: RNNConfig) -> int:
+    """Frames per training window: 11 as in the thesis, longer when the time steps need it."""
+    return max(11, 2 * config.steps - 1)
+
+
+def cache_dir() -> Path:
+    """Where results are kept (``RETARGET_CACHE`` or ``~/.cache/retarget_lib/experiments``)."""
+    given = os.environ.get(ENV_CACHE)
+    return (
+        Path(given).expanduser()
+        if given
+        else Path.home() / ".cache" / "retarget_lib" / "experiments"
+    )
+
+
+def _key(config: RNNConfig, prof: Profile, seed: int, stratified: bool, fingerprint: str) -> str:
+    blob = json.dumps(
+        {
+            "format": _RESULT_FORMAT,
+            "config": asdict(config),
+            "profile": asdict(prof),
+            "seed": seed,
+            "stratified": stratified,
+            "data": fingerprint,
+            "code": code_fingerprint(),
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def cross_validate(
+    config: RNNConfig,
+    *,
+    profile_name: str | None = None,
+    scale: bool = True,
+    seed: int = 0,
+    stratified: bool = False,
+    use_cache: bool = True,
+    run_data: RunData | None = None,
+    device: str | None = None,
+    progress: bool | None = None,
+) -> CVResult:
+    """Five-fold cross-validation of ``config`` on the book's session (see the module docstring).
+
+    Args:
+        config: the experiment at the thesis's sizes (see :func:`thesis_config`).
+        profile_name: ``"book"`` or ``"paper"``; default from ``RETARGET_PROFILE``.
+        scale: scale ``config`` to the profile (off: run ``config`` as given).
+        seed: seeds the windows and the folds (the models have ``config.seed``).
+        stratified: stratified folds instead of the thesis's random ones.
+        use_cache: read and write the result cache.
+        run_data: the corpus to use (default: :func:`book_data`).
+        device: ``"cpu"`` (default) or ``"cuda"``.
+        progress: progress bars (default: for long runs).
+    """
+    prof = profile(profile_name)
+    cfg = prof.scale(config) if scale else config
+    book = run_data or book_data()
+    key = _key(cfg, prof, seed, stratified, book.fingerprint)
+    path = cache_dir() / f"{key}.json"
+    if use_cache and path.is_file():
+        return _from_json(json.loads(path.read_text()), cfg)
+    corpus = book.corpus
+    split = protocol.split(corpus, seed=0)
+    windows = protocol.rnn_windows(
+        corpus, split, prof.windows_per_expression, steps=window_steps(cfg), seed=seed
+    )
+    parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
+    middles = windows.middle
+    t0 = time.perf_counter()
+    models = fit_many(
+        cfg,
+        corpus.frames,
+        corpus.weights,
+        [np.delete(middles, p) for p in parts],
+        device=device,
+        progress=progress,
+    )
+    train_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    folds, solved = [], []
+    counts = np.zeros(101, dtype=np.int64)
+    target_counts = np.zeros(101, dtype=np.int64)
+    chosen = [BLENDSHAPES.index(b) for b in cfg.blendshapes]
+    for model, part in zip(models, parts, strict=True):
+        test = middles[part]
+        predicted = model.predict_windows(corpus.frames, test, device=device)
+        folds.append(evaluate.cost(predicted, corpus.frames[test], book.rig))
+        solved.append(evaluate.cost(corpus.weights[test], corpus.frames[test], book.rig))
+        counts += np.bincount(to_integers(predicted[:, chosen]).ravel(), minlength=101)
+        target_counts += np.bincount(
+            to_integers(corpus.weights[test][:, chosen]).ravel(), minlength=101
+        )
+    result = CVResult(
+        config=cfg,
+        profile=prof.name,
+        folds=tuple(folds),
+        solved=tuple(solved),
+        counts=tuple(int(c) for c in counts),
+        target_counts=tuple(int(c) for c in target_counts),
+        windows=prof.windows_per_expression,
+        train_s=train_s,
+        predict_s=time.perf_counter() - t0,
+    )
+    if use_cache:
+        _write_json(path, result)
+    return result
+
+
+def _write_json(path: Path, result: CVResult) -> None:
+    record = asdict(result)
+    record["config"] = asdict(result.config)
+    record.pop("cached")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as f:
+        json.dump(record, f)
+    os.replace(f.name, path)  # atomic: readers never see half a file
+
+
+def _from_json(record: dict, config: RNNConfig) -> CVResult:
+    return CVResult(
+        config=config,
+        profile=record["profile"],
+        folds=tuple(record["folds"]),
+        solved=tuple(record["solved"]),
+        counts=tuple(record["counts"]),
+        target_counts=tuple(record["target_counts"]),
+        windows=record["windows"],
+        train_s=record["train_s"],
+        predict_s=record["predict_s"],
+        cached=True,
+    )

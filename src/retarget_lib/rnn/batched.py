@@ -1,0 +1,393 @@
+"""Many small LSTM classifiers trained as one: stacked weights, batched matrix products.
+
+The thesis trains every blendshape's models one after another (14 blendshapes x
+2 directions x 1 + up to 11 stages). They share no weights, so they can be
+stacked along a leading *model axis* ``M``: every weight matrix becomes a
+``(M, rows, cols)`` tensor, every product a :func:`torch.bmm`, and one Adam
+step on the sum of the models' losses advances each model exactly as it would
+alone (Adam is elementwise, and the gradient of a sum of independent losses
+is each model's own gradient).
+
+Each model is the thesis's classifier, after TensorFlow's ``BasicLSTMCell``:
+gates ``i, j, f, o`` from ``[x, h] @ kernel + bias``, a forget-gate bias of 1
+added at run time, ``c = c * sigmoid(f + 1) + sigmoid(i) * tanh(j)``,
+``h = tanh(c) * sigmoid(o)``; layers stacked; the last time step's ``h``
+through a linear layer to class scores; softmax cross-entropy.
+
+Models of different sizes share one stack by padding: a model with fewer
+input features reads zero columns (their weights get zero gradients and stay
+unused), and a model with fewer classes has its extra scores masked to
+``-inf``. Initialisation is per model, from the model's own seed, so a model
+gets the same starting weights whatever stack it is trained in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+FORGET_BIAS = 1.0
+"""Added to the forget gate's pre-activation, as TensorFlow's ``BasicLSTMCell`` does."""
+
+
+@dataclass(frozen=True, eq=False)
+class ModelSpec:
+    """What one classifier of a stack reads and learns.
+
+    Attributes:
+        middles: ``(n,)`` frame indices of its training examples (the frame predicted).
+        labels: ``(n,)`` int class of each example.
+        n_classes: number of classes.
+        offsets: ``(S,)`` frame offsets from the predicted frame, in the order
+            fed to the LSTM (the last one is normally 0, the predicted frame).
+        columns: feature columns it reads.
+        seed: seeds its initial weights and its mini-batches.
+    """
+
+    middles: np.ndarray
+    labels: np.ndarray
+    n_classes: int
+    offsets: np.ndarray
+    columns: np.ndarray
+    seed: int
+
+
+class StackedLSTM(nn.Module):
+    """``M`` independent LSTM classifiers with stacked weights.
+
+    Args:
+        in_dims: input features of each model (padded to the largest).
+        n_classes: classes of each model (padded to the largest, masked).
+        hidden: hidden units of every layer (the thesis's "hidden layers").
+        layers: stacked cells.
+        dropout: probability of dropping each input value of every cell while training.
+        seeds: one per model, for its initial weights.
+        initialise: draw the initial weights (off: all zero, to be loaded).
+        dtype: ``torch.float32`` normally; ``torch.float64`` for exact comparisons.
+    """
+
+    def __init__(
+        self,
+        in_dims: list[int],
+        n_classes: list[int],
+        hidden: int,
+        layers: int = 1,
+        dropout: float = 0.0,
+        seeds: list[int] | None = None,
+        dtype: torch.dtype = torch.float32,
+        *,
+        initialise: bool = True,
+    ) -> None:
+        super().__init__()
+        m = len(in_dims)
+        if m == 0 or len(n_classes) != m:
+            raise ValueError("StackedLSTM needs one input size and one class count per model")
+        if hidden < 1 or layers < 1 or not 0 <= dropout < 1:
+            raise ValueError(
+                f"StackedLSTM: need hidden >= 1, layers >= 1, 0 <= dropout < 1; "
+                f"got {hidden}, {layers}, {dropout}"
+            )
+        self.in_dims, self.n_classes = list(in_dims), list(n_classes)
+        self.hidden, self.layers, self.dropout = hidden, layers, dropout
+        d, c, h = max(in_dims), max(n_classes), hidden
+        # the kernel of each layer in two parts, input rows and hidden rows
+        self.input_kernels = nn.ParameterList(
+            nn.Parameter(torch.zeros(m, d if k == 0 else h, 4 * h, dtype=dtype))
+            for k in range(layers)
+        )
+        self.hidden_kernels = nn.ParameterList(
+            nn.Parameter(torch.zeros(m, h, 4 * h, dtype=dtype)) for _ in range(layers)
+        )
+        self.biases = nn.ParameterList(
+            nn.Parameter(torch.zeros(m, 1, 4 * h, dtype=dtype)) for _ in range(layers)
+        )
+        self.out_weight = nn.Parameter(torch.zeros(m, h, c, dtype=dtype))
+        self.out_bias = nn.Parameter(torch.zeros(m, 1, c, dtype=dtype))
+        mask = torch.zeros(m, 1, c, dtype=dtype)
+        for i, k in enumerate(n_classes):
+            mask[i, 0, k:] = -math.inf
+        self.register_buffer("class_mask", mask)
+        seeds = list(range(m)) if seeds is None else list(seeds)
+        if initialise:  # off when the weights are about to be overwritten
+            with torch.no_grad():
+                for i in range(m):
+                    self._init_model(i, seeds[i])
+
+    @property
+    def n_models(self) -> int:
+        """How many classifiers the stack holds."""
+        return len(self.in_dims)
+
+    def _init_model(self, i: int, seed: int) -> None:
+        """Glorot-uniform kernels over the model's real rows and columns, zero biases."""
+        g = torch.Generator().manual_seed(int(seed))
+        h = self.hidden
+        for k in range(self.layers):
+            n_in = self.in_dims[i] if k == 0 else h
+            limit = math.sqrt(6.0 / (n_in + h + 4 * h))  # Glorot over the whole [x, h] kernel
+            block = (torch.rand(n_in + h, 4 * h, generator=g, dtype=torch.float64) * 2 - 1) * limit
+            w_x, w_h = self.input_kernels[k], self.hidden_kernels[k]
+            w_x[i] = 0  # rows of padded inputs stay zero
+            w_x[i, :n_in] = block[:n_in].to(w_x.dtype)
+            w_h[i] = block[n_in:].to(w_h.dtype)
+        c = self.n_classes[i]
+        limit = math.sqrt(6.0 / (h + c))
+        out = (torch.rand(h, c, generator=g, dtype=torch.float64) * 2 - 1) * limit
+        self.out_weight[i] = 0
+        self.out_weight[i, :, :c] = out.to(self.out_weight.dtype)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Class scores ``(M, B, C)`` for inputs ``(M, B, S, D)`` (padded classes at ``-inf``)."""
+        m, b, steps, _ = x.shape
+        seq = x
+        h = None
+        for w_x, w_h, bias in zip(
+            self.input_kernels, self.hidden_kernels, self.biases, strict=True
+        ):
+            if self.training and self.dropout:
+                seq = nn.functional.dropout(seq, self.dropout, training=True)
+            # input part of every step at once: (M, B*S, D) @ (M, D, 4H), plus the bias
+            pre = torch.baddbmm(bias, seq.reshape(m, b * steps, -1), w_x).reshape(m, b, steps, -1)
+            h = x.new_zeros(m, b, self.hidden)
+            c = x.new_zeros(m, b, self.hidden)
+            outputs = []
+            for t in range(steps):
+                gates = pre[:, :, t] + torch.bmm(h, w_h)
+                i, j, f, o = gates.chunk(4, dim=2)
+                c = c * torch.sigmoid(f + FORGET_BIAS) + torch.sigmoid(i) * torch.tanh(j)
+                h = torch.tanh(c) * torch.sigmoid(o)
+                outputs.append(h)
+            seq = torch.stack(outputs, dim=2)
+        assert h is not None
+        return torch.baddbmm(self.out_bias, h, self.out_weight) + self.class_mask
+
+    def subset(self, indices: list[int]) -> StackedLSTM:
+        """A new stack holding copies of the models ``indices`` of this one."""
+        idx = torch.as_tensor(indices, dtype=torch.long, device=self.out_weight.device)
+        dtype = self.out_weight.dtype
+        out = StackedLSTM(
+            [self.in_dims[i] for i in indices],
+            [self.n_classes[i] for i in indices],
+            self.hidden,
+            self.layers,
+            self.dropout,
+            dtype=dtype,
+            initialise=False,
+        ).to(self.out_weight.device)
+        width_in = max(out.in_dims)
+        width_out = max(out.n_classes)
+        with torch.no_grad():
+            for k in range(self.layers):
+                w_x = self.input_kernels[k][idx]
+                out.input_kernels[k].copy_(w_x[:, :width_in] if k == 0 else w_x)
+                out.hidden_kernels[k].copy_(self.hidden_kernels[k][idx])
+                out.biases[k].copy_(self.biases[k][idx])
+            out.out_weight.copy_(self.out_weight[idx][:, :, :width_out])
+            out.out_bias.copy_(self.out_bias[idx][:, :, :width_out])
+        return out.eval()
+
+    def export(self, i: int) -> nn.Module:
+        """Model ``i`` as a standard ``nn.LSTM`` + ``nn.Linear`` (same outputs, float64 or not)."""
+        return _Exported(self, i)
+
+
+class _Exported(nn.Module):
+    """One classifier of a stack as ``torch.nn.LSTM`` and ``torch.nn.Linear`` (batch first)."""
+
+    def __init__(self, stack: StackedLSTM, i: int) -> None:
+        super().__init__()
+        h, dtype = stack.hidden, stack.out_weight.dtype
+        self.in_dim, self.n_classes = stack.in_dims[i], stack.n_classes[i]
+        self.lstm = nn.LSTM(self.in_dim, h, num_layers=stack.layers, batch_first=True, dtype=dtype)
+        self.linear = nn.Linear(h, self.n_classes, dtype=dtype)
+        order = [0, 2, 1, 3]  # TF gates (i, j, f, o) -> torch's (i, f, g=j, o)
+        with torch.no_grad():
+            for k in range(stack.layers):
+                n_in = self.in_dim if k == 0 else h
+                w_x = stack.input_kernels[k][i, :n_in].T.reshape(4, h, n_in)[order]
+                w_h = stack.hidden_kernels[k][i].T.reshape(4, h, h)[order]
+                b = stack.biases[k][i, 0].reshape(4, h).clone()
+                b[2] += FORGET_BIAS
+                getattr(self.lstm, f"weight_ih_l{k}").copy_(w_x.reshape(4 * h, n_in))
+                getattr(self.lstm, f"weight_hh_l{k}").copy_(w_h.reshape(4 * h, h))
+                getattr(self.lstm, f"bias_ih_l{k}").copy_(b[order].reshape(-1))
+                # one bias per gate, as in the stack: torch's second bias stays at zero
+                getattr(self.lstm, f"bias_hh_l{k}").zero_().requires_grad_(False)
+            self.linear.weight.copy_(stack.out_weight[i, :, : self.n_classes].T)
+            self.linear.bias.copy_(stack.out_bias[i, 0, : self.n_classes])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Scores ``(B, C)`` for inputs ``(B, S, D)``."""
+        out, _ = self.lstm(x)
+        return self.linear(out[:, -1])
+
+
+def gather_inputs(
+    features: torch.Tensor, middles: torch.Tensor, offsets: torch.Tensor, columns: torch.Tensor
+) -> torch.Tensor:
+    """Inputs ``(M, B, S, D)`` for frames ``middles`` ``(M, B)``.
+
+    ``features`` is ``(T, F + 1)`` with a last column of zeros that padded
+    ``columns`` ``(M, D)`` point to; ``offsets`` is ``(M, S)``.
+    """
+    frames = middles.unsqueeze(-1) + offsets.unsqueeze(1)  # (M, B, S)
+    if columns.shape[1] == features.shape[1] - 1 and bool((columns == columns[:1]).all()):
+        cols = columns[0]
+        if bool((cols == torch.arange(len(cols), device=cols.device)).all()):
+            return features[frames, :-1]  # every model reads every feature: one gather
+    return features[frames.unsqueeze(-1), columns[:, None, None, :]]
+
+
+def _padded(arrays: list[np.ndarray], fill: int) -> torch.Tensor:
+    width = max(len(a) for a in arrays)
+    out = np.full((len(arrays), width), fill, dtype=np.int64)
+    for i, a in enumerate(arrays):
+        out[i, : len(a)] = a
+    return torch.from_numpy(out)
+
+
+def stack_inputs(specs: list[ModelSpec], zero_column: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(offsets (M, S), columns (M, D))`` of a list of specs, columns padded with ``zero_column``."""
+    steps = {len(s.offsets) for s in specs}
+    if len(steps) != 1:
+        raise ValueError(
+            f"models of one stack must read the same number of time steps, got {steps}"
+        )
+    offsets = torch.from_numpy(np.stack([np.asarray(s.offsets, dtype=np.int64) for s in specs]))
+    return offsets, _padded([np.asarray(s.columns) for s in specs], zero_column)
+
+
+def train(
+    stack: StackedLSTM,
+    specs: list[ModelSpec],
+    features: torch.Tensor,
+    *,
+    iterations: int,
+    batch: int,
+    learning_rate: float = 0.001,
+    progress: bool | None = None,
+    description: str = "training",
+) -> list[float]:
+    """Train every model of ``stack`` on its spec with Adam; returns the mean loss per iteration.
+
+    Each model draws its own mini-batch (``batch`` examples with replacement
+    from its own examples) every iteration, from a generator seeded by its
+    spec's seed, so a model sees the same batches alone or in any stack.
+    ``features`` ``(T, F + 1)`` lives on the device to train on; its last
+    column must be zeros (see :func:`gather_inputs`).
+    """
+    if len(specs) != stack.n_models:
+        raise ValueError(f"train: {len(specs)} specs for {stack.n_models} models")
+    if any(len(s.middles) == 0 for s in specs):
+        raise ValueError("train: every model needs at least one training example")
+    device = features.device
+    offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
+    middles = _padded([np.asarray(s.middles) for s in specs], 0).to(device)
+    labels = _padded([np.asarray(s.labels) for s in specs], 0).to(device)
+    sizes = [len(s.middles) for s in specs]
+    gens = [torch.Generator().manual_seed(int(s.seed) + 1) for s in specs]
+    optimiser = torch.optim.Adam(stack.parameters(), lr=learning_rate)
+    rows = torch.arange(len(specs), device=device)[:, None]
+    losses: list[float] = []
+    chunk = 50  # iterations of batch indices drawn at once
+    stack.train()
+    with tqdm(total=iterations, desc=description, disable=_quiet(progress, iterations)) as bar:
+        for start in range(0, iterations, chunk):
+            todo = min(chunk, iterations - start)
+            picks = torch.stack(
+                [
+                    torch.randint(n, (todo, batch), generator=g)
+                    for n, g in zip(sizes, gens, strict=True)
+                ],
+                dim=1,
+            ).to(device)  # (todo, M, B)
+            for k in range(todo):
+                pick = picks[k]
+                x = gather_inputs(features, middles[rows, pick], offsets, columns)
+                scores = stack(x)
+                y = labels[rows, pick]
+                loss = nn.functional.cross_entropy(
+                    scores.reshape(-1, scores.shape[-1]), y.reshape(-1), reduction="none"
+                )
+                total = loss.reshape(len(specs), batch).mean(dim=1).sum()
+                optimiser.zero_grad(set_to_none=True)
+                total.backward()
+                optimiser.step()
+                losses.append(float(total.detach()) / len(specs))
+                bar.update()
+    stack.eval()
+    return losses
+
+
+@torch.no_grad()
+def probabilities(
+    stack: StackedLSTM,
+    specs: list[ModelSpec],
+    features: torch.Tensor,
+    queries: list[np.ndarray],
+    *,
+    chunk: int = 4096,
+) -> list[np.ndarray]:
+    """Class probabilities of every model on its own query frames: one ``(n_i, C_i)`` array each."""
+    device = features.device
+    offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
+    width = max((len(q) for q in queries), default=0)
+    out = [np.zeros((len(q), c)) for q, c in zip(queries, stack.n_classes, strict=True)]
+    if width == 0:
+        return out
+    padded = _padded([np.asarray(q) for q in queries], 0).to(device)
+    stack.eval()
+    for lo in range(0, width, chunk):
+        block = padded[:, lo : lo + chunk]
+        p = torch.softmax(stack(gather_inputs(features, block, offsets, columns)), dim=-1)
+        p = p.double().cpu().numpy()
+        for i, q in enumerate(queries):
+            n = min(len(q) - lo, block.shape[1])
+            if n > 0:
+                out[i][lo : lo + n] = p[i, :n, : stack.n_classes[i]]
+    return out
+
+
+def _quiet(progress: bool | None, iterations: int) -> bool:
+    """tqdm's ``disable``: shown when asked, or by default for runs of 200 iterations or more."""
+    return not (progress if progress is not None else iterations >= 200)
+
+
+def train_one_by_one(
+    models: list[nn.Module],
+    specs: list[ModelSpec],
+    features: torch.Tensor,
+    *,
+    iterations: int,
+    batch: int,
+    learning_rate: float = 0.001,
+) -> None:
+    """The thesis's way: train each exported model (:meth:`StackedLSTM.export`) alone, in turn.
+
+    Each model draws the same mini-batches as in :func:`train`, so the two
+    give the same weights up to floating-point rounding. The benchmark times
+    this loop against :func:`train`.
+    """
+    for model, spec in zip(models, specs, strict=True):
+        offsets, columns = stack_inputs([spec], features.shape[1] - 1)
+        offsets, columns = offsets.to(features.device), columns.to(features.device)
+        middles = torch.from_numpy(np.asarray(spec.middles, dtype=np.int64)).to(features.device)
+        labels = torch.from_numpy(np.asarray(spec.labels, dtype=np.int64)).to(features.device)
+        gen = torch.Generator().manual_seed(int(spec.seed) + 1)
+        optimiser = torch.optim.Adam(model.parameters(), lr=learning_rate)
+        model.train()
+        for start in range(0, iterations, 50):
+            todo = min(50, iterations - start)
+            picks = torch.randint(len(middles), (todo, batch), generator=gen).to(features.device)
+            for k in range(todo):
+                x = gather_inputs(features, middles[picks[k]][None], offsets, columns)[0]
+                loss = nn.functional.cross_entropy(model(x), labels[picks[k]])
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+        model.eval()

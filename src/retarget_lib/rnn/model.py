@@ -1,0 +1,439 @@
+"""The thesis's RNN retargeter (section 5.3, Algorithm 1): configuration, training, prediction.
+
+For every blendshape the retargeter holds small LSTM classifiers (see
+:mod:`retarget_lib.rnn.batched`): a first-stage model over the weight's
+classes (:mod:`retarget_lib.rnn.quantise`) and, for the two-stage schemes,
+one second-stage model per dozen, trained only on examples of that dozen.
+``direction="lstm"`` uses one model per stage that reads the current and
+previous frames; ``"blstm"`` is the thesis's BLSTM: a second model per stage
+reads the current and future frames, and the two models' class probabilities
+are multiplied before the argmax. (This is not torch's bidirectional layer,
+which joins the two directions inside one network.)
+
+Frames are fed so that the predicted frame comes last: ``t-k+1 .. t`` for the
+backward model and ``t+k-1 .. t`` for the forward one, ``k`` the time steps.
+Inputs are the face markers' coordinates, standardised with the mean and
+standard deviation of the frames given to :meth:`RNNRetargeter.fit` (the
+thesis does not say how it scaled its inputs; raw millimetres would saturate
+the gates).
+
+Where a dozen has no training example, no second-stage model can be
+trained; a first-stage prediction of that dozen then takes the dozen's
+middle value, and :attr:`RNNRetargeter.untrained` lists those dozens.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..markers import BLENDSHAPES, FACE_MARKERS, input_features
+from . import batched
+from .quantise import SCHEMES, join_weights, n_first, n_second, split_weights
+
+DIRECTIONS: tuple[str, ...] = ("lstm", "blstm")
+INPUTS: tuple[str, ...] = ("all", "regions", "specific")
+_SIDES = ("backward", "forward")
+_FORMAT = 1  # version of the saved file layout
+
+
+@dataclass(frozen=True)
+class RNNConfig:
+    """Every setting of one RNN retargeter; the defaults are the thesis's section 5.3.1 setup.
+
+    Attributes:
+        scheme: ``"basic"``, ``"ceil"``, ``"floor"`` or ``"round"`` (section 5.3.1).
+        direction: ``"lstm"`` (previous frames) or ``"blstm"`` (the thesis's product of two).
+        inputs: ``"all"`` markers, Table 1 ``"regions"`` or Table 2 ``"specific"`` markers.
+        steps: time steps, the frames each model reads (2 to 11).
+        hidden: hidden units of each cell (the thesis's "hidden layers").
+        layers: stacked cells (section 5.3.8).
+        dropout: probability of dropping an input value of a cell while training (5.3.5).
+        first_iterations, first_batch: training of the first stage.
+        second_iterations, second_batch: training of each second-stage model.
+        learning_rate: Adam's step size.
+        blendshapes: which blendshapes get models (the others are predicted as 0).
+        seed: seeds every model's initial weights and mini-batches.
+    """
+
+    scheme: str = "ceil"
+    direction: str = "lstm"
+    inputs: str = "all"
+    steps: int = 2
+    hidden: int = 400
+    layers: int = 1
+    dropout: float = 0.0
+    first_iterations: int = 10_000
+    first_batch: int = 200
+    second_iterations: int = 1_000
+    second_batch: int = 100
+    learning_rate: float = 0.001
+    blendshapes: tuple[str, ...] = BLENDSHAPES
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.scheme in SCHEMES, f"scheme must be one of {SCHEMES}"),
+            (self.direction in DIRECTIONS, f"direction must be one of {DIRECTIONS}"),
+            (self.inputs in INPUTS, f"inputs must be one of {INPUTS}"),
+            (1 <= self.steps <= 11, "steps must be 1 to 11"),
+            (self.hidden >= 1 and self.layers >= 1, "hidden and layers must be at least 1"),
+            (0 <= self.dropout < 1, "dropout must be in [0, 1)"),
+            (
+                min(self.first_iterations, self.first_batch, self.second_batch) >= 1
+                and self.second_iterations >= 0,
+                "iterations and batch sizes must be positive",
+            ),
+            (self.learning_rate > 0, "learning_rate must be positive"),
+            (
+                len(self.blendshapes) > 0 and set(self.blendshapes) <= set(BLENDSHAPES),
+                f"blendshapes must be a non-empty subset of {BLENDSHAPES}",
+            ),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ValueError(f"RNNConfig: {message}; got {self}")
+
+    @property
+    def sides(self) -> tuple[str, ...]:
+        """The models per stage: ``("backward",)`` for LSTM, ``("backward", "forward")`` for BLSTM."""
+        return _SIDES if self.direction == "blstm" else _SIDES[:1]
+
+    @property
+    def margins(self) -> tuple[int, int]:
+        """Frames needed before and after a predicted frame."""
+        k = self.steps - 1
+        return k, (k if self.direction == "blstm" else 0)
+
+    def offsets(self, side: str) -> np.ndarray:
+        """Frame offsets fed to a ``side`` model, the predicted frame last."""
+        k = self.steps - 1
+        return np.arange(-k, 1) if side == "backward" else np.arange(k, -1, -1)
+
+
+@dataclass(frozen=True)
+class _Slot:
+    """Which blendshape, side, stage and dozen a model of a stack serves."""
+
+    blendshape: int
+    side: int
+    stage: int
+    dozen: int
+
+
+@dataclass(eq=False)
+class RNNRetargeter:
+    """A trained (or untrained) RNN retargeter: ``fit`` on frames and targets, ``predict`` weights."""
+
+    config: RNNConfig = field(default_factory=RNNConfig)
+
+    def __post_init__(self) -> None:
+        self.stacks: list[batched.StackedLSTM] = []
+        self.slots: list[list[_Slot]] = []
+        self.mean = np.zeros(3 * len(FACE_MARKERS))
+        self.scale = np.ones(3 * len(FACE_MARKERS))
+        self.untrained: list[tuple[str, int]] = []
+        self.losses: list[list[float]] = []
+
+    # ------------------------------------------------------------------ training
+
+    def fit(
+        self,
+        frames: np.ndarray,
+        weights: np.ndarray,
+        middles: np.ndarray,
+        *,
+        device: str | None = None,
+        progress: bool | None = None,
+    ) -> RNNRetargeter:
+        """Train on the windows around ``middles``.
+
+        Args:
+            frames: ``(T, 53, 3)`` cleaned face markers, one contiguous array
+                (for example :attr:`retarget_lib.protocol.Corpus.frames`).
+            weights: ``(T, 14)`` the targets (solved weights) of those frames.
+            middles: ``(n,)`` frames to learn; each needs the margins of the
+                configuration inside ``frames`` (windows from the protocol do).
+            device: ``"cpu"`` (default) or ``"cuda"``.
+            progress: show progress bars (default: for long runs).
+        """
+        trained = fit_many(
+            self.config, frames, weights, [middles], device=device, progress=progress
+        )[0]
+        self.__dict__.update(trained.__dict__)
+        return self
+
+    # ---------------------------------------------------------------- prediction
+
+    def predict_windows(
+        self, frames: np.ndarray, middles: np.ndarray, *, device: str | None = None
+    ) -> np.ndarray:
+        """Weights ``(n, 14)`` of the frames ``middles`` of ``frames`` ``(T, 53, 3)``."""
+        if not self.stacks:
+            raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
+        dev = _device(device)
+        feats = _features(frames, self.mean, self.scale, dev)
+        mids = _check_middles(middles, len(frames), self.config.margins)
+        cfg = self.config
+        n = len(mids)
+        first = np.zeros((len(BLENDSHAPES), n), dtype=np.int64)
+        second = np.zeros_like(first)
+        stack1, slots1 = self.stacks[0], self.slots[0]
+        specs1 = [self._spec(s) for s in slots1]
+        probs = batched.probabilities(stack1, specs1, feats, [mids] * len(slots1))
+        joint: dict[int, np.ndarray] = {}
+        for slot, p in zip(slots1, probs, strict=True):
+            joint[slot.blendshape] = joint.get(slot.blendshape, 1.0) * p
+        for b, p in joint.items():
+            first[b] = p.argmax(axis=1)
+        sizes = n_second(cfg.scheme)
+        for b in joint:  # dozens without a model: their middle value
+            for d, size in enumerate(sizes):
+                second[b, first[b] == d] = (size - 1) // 2
+        if len(self.stacks) > 1:
+            stack2, slots2 = self.stacks[1], self.slots[1]
+            rows = [np.flatnonzero(first[s.blendshape] == s.dozen) for s in slots2]
+            probs = batched.probabilities(
+                stack2, [self._spec(s) for s in slots2], feats, [mids[r] for r in rows]
+            )
+            joint2: dict[tuple[int, int], np.ndarray] = {}
+            for slot, p in zip(slots2, probs, strict=True):
+                key = (slot.blendshape, slot.dozen)
+                joint2[key] = joint2.get(key, 1.0) * p
+            for (b, d), p in joint2.items():
+                second[b, first[b] == d] = p.argmax(axis=1)
+        out = np.zeros((n, len(BLENDSHAPES)))
+        for b in joint:
+            out[:, b] = join_weights(first[b], second[b], cfg.scheme)
+        return out
+
+    def predict(self, frames: np.ndarray, *, device: str | None = None) -> np.ndarray:
+        """Weights ``(T, 14)`` for a contiguous sequence of frames ``(T, 53, 3)``.
+
+        The first and last frames lack the neighbours the models read
+        (:attr:`RNNConfig.margins`); their rows are NaN, and the thesis skips
+        them for both methods when it compares costs.
+        """
+        before, after = self.config.margins
+        out = np.full((len(frames), len(BLENDSHAPES)), np.nan)
+        mids = np.arange(before, len(frames) - after)
+        if len(mids):
+            out[mids] = self.predict_windows(frames, mids, device=device)
+        return out
+
+    def _spec(self, slot: _Slot) -> batched.ModelSpec:
+        cfg = self.config
+        side = _SIDES[slot.side]
+        return batched.ModelSpec(
+            middles=np.zeros(0, dtype=np.int64),
+            labels=np.zeros(0, dtype=np.int64),
+            n_classes=0,
+            offsets=cfg.offsets(side),
+            columns=input_features(BLENDSHAPES[slot.blendshape], cfg.inputs),
+            seed=0,
+        )
+
+    # ------------------------------------------------------------------- storage
+
+    def save(self, path: str | Path) -> Path:
+        """Write the configuration and weights to ``path`` (a torch file of plain tensors and lists)."""
+        if not self.stacks:
+            raise RuntimeError("RNNRetargeter.save: nothing trained to save")
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {
+            "format": _FORMAT,
+            "config": {
+                k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self.config).items()
+            },
+            "mean": torch.from_numpy(self.mean),
+            "scale": torch.from_numpy(self.scale),
+            "untrained": [[b, d] for b, d in self.untrained],
+            "stacks": [
+                {
+                    "in_dims": s.in_dims,
+                    "n_classes": s.n_classes,
+                    "slots": [[x.blendshape, x.side, x.stage, x.dozen] for x in slots],
+                    "state": {k: v.detach().cpu() for k, v in s.state_dict().items()},
+                }
+                for s, slots in zip(self.stacks, self.slots, strict=True)
+            ],
+        }
+        torch.save(payload, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, *, device: str | None = None) -> RNNRetargeter:
+        """Read a retargeter written by :meth:`save` (``torch.load`` with ``weights_only=True``)."""
+        path = Path(path)
+        try:
+            payload = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as err:  # torch raises several kinds for bad files
+            raise ValueError(f"{path}: not a saved RNN retargeter ({err})") from err
+        if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
+            raise ValueError(f"{path}: not a saved RNN retargeter of format {_FORMAT}")
+        raw = dict(payload["config"])
+        raw["blendshapes"] = tuple(raw["blendshapes"])
+        out = cls(RNNConfig(**raw))
+        out.mean = payload["mean"].numpy()
+        out.scale = payload["scale"].numpy()
+        out.untrained = [(str(b), int(d)) for b, d in payload["untrained"]]
+        dev = _device(device)
+        for entry in payload["stacks"]:
+            stack = _new_stack(out.config, entry["in_dims"], entry["n_classes"], None)
+            stack.load_state_dict(entry["state"])
+            out.stacks.append(stack.to(dev).eval())
+            out.slots.append([_Slot(*map(int, s)) for s in entry["slots"]])
+        return out
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _device(device: str | None) -> torch.device:
+    if device in (None, "cpu"):
+        return torch.device("cpu")
+    if device == "cuda":
+        if not torch.cuda.is_available():
+            raise RuntimeError("device='cuda' asked for, but torch sees no CUDA device")
+        return torch.device("cuda")
+    raise ValueError(f"device must be 'cpu' or 'cuda', got {device!r}")
+
+
+def _features(
+    frames: np.ndarray, mean: np.ndarray, scale: np.ndarray, device: torch.device
+) -> torch.Tensor:
+    """Standardised flat frames with a trailing zero column, as a float32 tensor on ``device``."""
+    f = np.asarray(frames, dtype=np.float64)
+    if f.ndim != 3 or f.shape[1:] != (len(FACE_MARKERS), 3):
+        raise ValueError(f"frames must be (T, {len(FACE_MARKERS)}, 3), got {f.shape}")
+    if not np.isfinite(f).all():
+        raise ValueError("frames has missing or infinite values; clean them first")
+    flat = (f.reshape(len(f), -1) - mean) / scale
+    out = np.zeros((len(f), flat.shape[1] + 1), dtype=np.float32)
+    out[:, :-1] = flat
+    return torch.from_numpy(out).to(device)
+
+
+def _check_middles(middles: np.ndarray, n_frames: int, margins: tuple[int, int]) -> np.ndarray:
+    mids = np.asarray(middles, dtype=np.int64)
+    if mids.ndim != 1:
+        raise ValueError(f"middles must be one-dimensional, got shape {mids.shape}")
+    before, after = margins
+    bad = (mids < before) | (mids >= n_frames - after)
+    if bad.any():
+        raise ValueError(
+            f"middle frame {int(mids[bad][0])} lacks the {before} frames before and {after} after "
+            f"it that the models read (frames 0..{n_frames - 1})"
+        )
+    return mids
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
+
+
+def _new_stack(
+    cfg: RNNConfig, in_dims: list[int], n_classes: list[int], seeds: list[int] | None
+) -> batched.StackedLSTM:
+    return batched.StackedLSTM(
+        in_dims, n_classes, cfg.hidden, cfg.layers, cfg.dropout, seeds, initialise=seeds is not None
+    )
+
+
+def fit_many(
+    config: RNNConfig,
+    frames: np.ndarray,
+    weights: np.ndarray,
+    train_middles: list[np.ndarray],
+    *,
+    device: str | None = None,
+    progress: bool | None = None,
+) -> list[RNNRetargeter]:
+    """Train one retargeter per entry of ``train_middles`` (e.g. cross-validation folds) at once.
+
+    All their models (blendshapes x sides x stages x folds) are stacked and
+    trained together, first stages in one stack and second stages in another;
+    retargeter ``i`` gets the models trained on ``train_middles[i]``. Each
+    model's result is the same as if it were trained alone: its seed depends
+    on the configuration's seed, its blendshape, side, stage and dozen, not on
+    the other models or on which training set it belongs to.
+    """
+    cfg = config
+    dev = _device(device)
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape != (len(frames), len(BLENDSHAPES)):
+        raise ValueError(f"weights must be ({len(frames)}, {len(BLENDSHAPES)}), got {w.shape}")
+    flat = np.asarray(frames, dtype=np.float64).reshape(len(frames), -1)
+    mean, scale = flat.mean(axis=0), flat.std(axis=0)
+    scale[scale == 0] = 1.0
+    feats = _features(frames, mean, scale, dev)
+    folds = [_check_middles(m, len(frames), cfg.margins) for m in train_middles]
+    if any(len(m) == 0 for m in folds):
+        raise ValueError("fit: every training set needs at least one middle frame")
+    chosen = [BLENDSHAPES.index(b) for b in cfg.blendshapes]
+    sizes = n_second(cfg.scheme)
+    groups: list[list[tuple[int, _Slot, batched.ModelSpec]]] = [[], []]
+    untrained: list[list[tuple[str, int]]] = [[] for _ in folds]
+    for f, mids in enumerate(folds):
+        for b in chosen:
+            first, second = split_weights(w[mids, b], cfg.scheme)
+            cols = input_features(BLENDSHAPES[b], cfg.inputs)
+            for s, side in enumerate(cfg.sides):
+                offs = cfg.offsets(side)
+                groups[0].append(
+                    (f, _Slot(b, s, 0, 0), batched.ModelSpec(
+                        mids, first, n_first(cfg.scheme), offs, cols, _seed(cfg.seed, b, s, 0, 0)
+                    ))
+                )  # fmt: skip
+                for d, size in enumerate(sizes):
+                    if size == 1 or cfg.scheme == "basic":
+                        continue
+                    sel = first == d
+                    if not sel.any():
+                        if s == 0:
+                            untrained[f].append((BLENDSHAPES[b], d))
+                        continue
+                    groups[1].append(
+                        (f, _Slot(b, s, 1, d), batched.ModelSpec(
+                            mids[sel], second[sel], size, offs, cols, _seed(cfg.seed, b, s, 1, d)
+                        ))
+                    )  # fmt: skip
+    out = [RNNRetargeter(cfg) for _ in folds]
+    for r, missing in zip(out, untrained, strict=True):
+        r.mean, r.scale, r.untrained = mean, scale, missing
+    settings = [
+        (cfg.first_iterations, cfg.first_batch, "first stage"),
+        (cfg.second_iterations, cfg.second_batch, "second stage"),
+    ]
+    for group, (iterations, batch, label) in zip(groups, settings, strict=True):
+        if not group or iterations == 0:
+            continue
+        specs = [g[2] for g in group]
+        stack = _new_stack(
+            cfg,
+            [len(s.columns) for s in specs],
+            [s.n_classes for s in specs],
+            [s.seed for s in specs],
+        ).to(dev)
+        losses = batched.train(
+            stack,
+            specs,
+            feats,
+            iterations=iterations,
+            batch=batch,
+            learning_rate=cfg.learning_rate,
+            progress=progress,
+            description=f"{label}: {len(specs)} models",
+        )
+        for f, r in enumerate(out):
+            idx = [i for i, g in enumerate(group) if g[0] == f]
+            if not idx:
+                continue
+            r.stacks.append(stack.subset(idx))
+            r.slots.append([group[i][1] for i in idx])
+            r.losses.append(losses)
+    return out

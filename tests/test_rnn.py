@@ -1,0 +1,263 @@
+"""The RNN retargeter: weight classes, stacked training, prediction, storage, post-processing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from retarget_lib.markers import BLENDSHAPES
+from retarget_lib.rnn import RNNConfig, RNNRetargeter, fit_many, postprocess, quantise
+from retarget_lib.rnn.batched import (
+    ModelSpec,
+    StackedLSTM,
+    gather_inputs,
+    probabilities,
+    stack_inputs,
+    train,
+    train_one_by_one,
+)
+
+# ------------------------------------------------------------------ quantise
+
+
+@pytest.mark.parametrize("scheme", quantise.SCHEMES)
+def test_split_and_join_are_an_exact_bijection_on_hundredths(scheme):
+    v = np.arange(101)
+    first, second = quantise.split_weights(v / 100, scheme)
+    np.testing.assert_array_equal(np.rint(100 * quantise.join_weights(first, second, scheme)), v)
+    pairs = set(zip(first.tolist(), second.tolist(), strict=True))
+    assert len(pairs) == 101
+    sizes = quantise.n_second(scheme)
+    assert all(0 <= s < sizes[f] for f, s in pairs)
+
+
+def test_dozen_sizes_follow_section_5_3_1():
+    assert quantise.n_first("basic") == 101 and set(quantise.n_second("basic")) == {1}
+    assert quantise.n_second("ceil") == (1,) + (10,) * 10
+    assert quantise.n_second("floor") == (10,) * 10 + (1,)
+    assert quantise.n_second("round") == (5,) + (10,) * 9 + (6,)
+    assert quantise.dozens("ceil")[1] == tuple(range(1, 11))
+    assert quantise.dozens("round")[10] == tuple(range(95, 101))
+
+
+def test_weights_round_half_up_and_are_clipped():
+    np.testing.assert_array_equal(quantise.to_integers([0.005, 0.015, -0.2, 1.3]), [1, 2, 0, 100])
+    first, _ = quantise.split_weights(np.array([0.05, 0.15]), "round")
+    np.testing.assert_array_equal(first, [1, 2])  # halves up
+    with pytest.raises(ValueError, match="scheme must be"):
+        quantise.split_weights(np.zeros(3), "nearest")
+    with pytest.raises(ValueError, match="outside its dozen"):
+        quantise.join_weights(np.array([0]), np.array([3]), "ceil")
+    with pytest.raises(ValueError, match="finite"):
+        quantise.to_integers([np.nan])
+
+
+# ------------------------------------------------------------ stacked models
+
+
+def _toy(n_frames=400, n_features=12, seed=0):
+    rng = np.random.default_rng(seed)
+    feats = np.hstack([rng.normal(size=(n_frames, n_features)), np.zeros((n_frames, 1))])
+    specs = []
+    for i, (d, c) in enumerate([(12, 5), (7, 3), (9, 11)]):
+        mid = rng.choice(np.arange(5, n_frames - 5), 60, replace=False)
+        cols = rng.choice(n_features, d, replace=False)
+        specs.append(ModelSpec(mid, rng.integers(0, c, 60), c, np.array([-2, -1, 0]), cols, 10 + i))
+    return torch.from_numpy(feats), specs
+
+
+def _exported_probabilities(model, spec, feats, query):
+    offsets, cols = stack_inputs([spec], feats.shape[1] - 1)
+    x = gather_inputs(feats, torch.from_numpy(query)[None], offsets, cols)[0]
+    with torch.no_grad():
+        return torch.softmax(model(x), -1).numpy()
+
+
+def test_stacked_training_equals_training_each_nn_lstm_alone():
+    feats, specs = _toy()
+    stack = StackedLSTM(
+        [len(s.columns) for s in specs], [s.n_classes for s in specs], hidden=8, layers=2,
+        seeds=[s.seed for s in specs], dtype=torch.float64,
+    )  # fmt: skip
+    alone = [stack.export(i) for i in range(len(specs))]
+    assert all(isinstance(m.lstm, torch.nn.LSTM) for m in alone)
+    query = np.arange(5, 60)
+    before = probabilities(stack, specs, feats, [query] * 3)
+    train(stack, specs, feats, iterations=40, batch=16)
+    train_one_by_one(alone, specs, feats, iterations=40, batch=16)
+    after = probabilities(stack, specs, feats, [query] * 3)
+    for i, spec in enumerate(specs):
+        assert np.abs(after[i] - before[i]).max() > 1e-3  # it did learn something
+        np.testing.assert_allclose(
+            _exported_probabilities(alone[i], spec, feats, query), after[i], atol=1e-10
+        )
+
+
+def test_a_model_trains_the_same_in_any_stack():
+    feats, specs = _toy()
+
+    def trained(indices):
+        sub = [specs[i] for i in indices]
+        st = StackedLSTM([len(s.columns) for s in sub], [s.n_classes for s in sub], 6,
+                         seeds=[s.seed for s in sub], dtype=torch.float64)  # fmt: skip
+        train(st, sub, feats, iterations=15, batch=8)
+        return probabilities(st, sub, feats, [np.arange(5, 40)] * len(sub))
+
+    np.testing.assert_allclose(trained([0, 1, 2])[1], trained([1])[0], atol=1e-12)
+
+
+def test_subset_keeps_the_chosen_models():
+    feats, specs = _toy()
+    stack = StackedLSTM([len(s.columns) for s in specs], [s.n_classes for s in specs], 5,
+                        seeds=[s.seed for s in specs], dtype=torch.float64)  # fmt: skip
+    q = [np.arange(5, 30)] * 3
+    full = probabilities(stack, specs, feats, q)
+    part = probabilities(stack.subset([2, 0]), [specs[2], specs[0]], feats, q[:2])
+    np.testing.assert_allclose(part[0], full[2])
+    np.testing.assert_allclose(part[1], full[0])
+
+
+# -------------------------------------------------------------- retargeter
+
+
+def _sequence(n=1500, seed=0):
+    """Frames whose first markers carry two slow weights, so the task is learnable."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 120
+    weights = np.zeros((n, 14))
+    weights[:, 2] = 0.5 + 0.5 * np.sin(2 * np.pi * 0.3 * t)
+    weights[:, 4] = np.clip(np.sin(2 * np.pi * 0.7 * t), 0, 1)
+    deltas = rng.normal(0, 5, size=(14, 53, 3))
+    frames = rng.normal(0, 40, size=(53, 3)) + np.tensordot(weights, deltas, axes=(1, 0))
+    return frames + rng.normal(0, 0.1, size=frames.shape), weights
+
+
+SMALL = dict(hidden=16, first_iterations=150, first_batch=64, second_iterations=30, second_batch=32)
+
+
+@pytest.mark.parametrize("direction", ["lstm", "blstm"])
+def test_retargeter_learns_and_leaves_unpredictable_edges_nan(direction):
+    frames, weights = _sequence()
+    cfg = RNNConfig(direction=direction, steps=3, blendshapes=("smile", "mouth_open"), **SMALL)
+    mids = np.arange(10, 1200)
+    rnn = RNNRetargeter(cfg).fit(frames, weights, mids, progress=False)
+    out = rnn.predict(frames)
+    before, after = cfg.margins
+    assert np.isnan(out[:before]).all() and np.isnan(out[len(out) - after :]).all()
+    inner = out[before : len(out) - after]
+    assert not np.isnan(inner).any() and inner.min() >= 0 and inner.max() <= 1
+    smile = BLENDSHAPES.index("smile")
+    err = np.abs(inner[:, smile] - weights[before : len(out) - after, smile]).mean()
+    assert err < 0.15  # a weight that varies from 0 to 1 is followed
+    assert np.all(inner[:, BLENDSHAPES.index("angry")] == 0)  # no model: 0
+
+
+def test_fit_many_equals_separate_fits_and_is_deterministic():
+    frames, weights = _sequence()
+    cfg = RNNConfig(scheme="round", blendshapes=("smile",), **SMALL)
+    sets = [np.arange(10, 700), np.arange(700, 1400)]
+    together = fit_many(cfg, frames, weights, sets, progress=False)
+    alone = RNNRetargeter(cfg).fit(frames, weights, sets[1], progress=False)
+    again = RNNRetargeter(cfg).fit(frames, weights, sets[1], progress=False)
+    q = np.arange(20, 1450, 7)
+    a, b, c = (r.predict_windows(frames, q) for r in (together[1], alone, again))
+    np.testing.assert_array_equal(b, c)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_save_and_load_round_trip_safely(tmp_path):
+    frames, weights = _sequence()
+    cfg = RNNConfig(direction="blstm", blendshapes=("smile", "mouth_open"), **SMALL)
+    rnn = RNNRetargeter(cfg).fit(frames, weights, np.arange(10, 1400), progress=False)
+    path = rnn.save(tmp_path / "rnn.pt")
+    payload = torch.load(path, weights_only=True)  # plain tensors and lists only
+    assert payload["config"]["direction"] == "blstm"
+    back = RNNRetargeter.load(path)
+    assert back.config == cfg
+    np.testing.assert_array_equal(back.predict(frames[:300]), rnn.predict(frames[:300]))
+    (tmp_path / "junk.pt").write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="not a saved RNN retargeter"):
+        RNNRetargeter.load(tmp_path / "junk.pt")
+
+
+def test_bad_configurations_and_input_are_named():
+    with pytest.raises(ValueError, match="scheme must be one of"):
+        RNNConfig(scheme="trunc")
+    with pytest.raises(ValueError, match="direction"):
+        RNNConfig(direction="bidirectional")
+    with pytest.raises(ValueError, match="steps must be 1 to 11"):
+        RNNConfig(steps=12)
+    with pytest.raises(RuntimeError, match="call fit"):
+        RNNRetargeter().predict(np.zeros((5, 53, 3)))
+    frames, weights = _sequence(200)
+    cfg = RNNConfig(direction="blstm", steps=4, blendshapes=("smile",), **SMALL)
+    with pytest.raises(ValueError, match="middle frame 198 lacks"):
+        RNNRetargeter(cfg).fit(frames, weights, np.array([50, 198]))
+    with pytest.raises(ValueError, match="cuda"):
+        RNNRetargeter(cfg).fit(frames, weights, np.array([50]), device="tpu")
+
+
+# ------------------------------------------------------------ post-processing
+
+
+def test_rate_limited_postprocessing_turns_a_jump_into_a_capped_ramp():
+    w = np.zeros((60, 1))
+    w[30:] = 0.8
+    y = postprocess(w)
+    assert np.abs(np.diff(y[:, 0])).max() <= 0.05 + 1e-12
+    assert y[20, 0] > 0 and y[29, 0] < 0.8  # starts ahead of the jump
+    literal = postprocess(w, "literal")
+    assert np.abs(np.diff(literal[:, 0])).max() > 0.5  # keeps the jump
+    np.testing.assert_allclose(literal[25, 0], min(0.8 / 11, 0.05))
+
+
+def test_postprocessing_leaves_constant_and_nan_rows_alone():
+    w = np.full((40, 3), 0.3)
+    w[:2] = np.nan
+    y = postprocess(w)
+    assert np.isnan(y[:2]).all()
+    np.testing.assert_allclose(y[2:], 0.3)
+    with pytest.raises(ValueError, match="reading must be"):
+        postprocess(w, "smooth")
+
+
+# -------------------------------------------------------------- experiments
+
+
+def _run_data():
+    from retarget_lib import protocol
+    from retarget_lib.experiments import RunData
+    from retarget_lib.markers import EXPRESSIONS
+    from retarget_lib.rig import Rig
+
+    frames, weights = _sequence(5 * 4800, seed=3)  # 40 s per expression
+    labels = np.repeat(np.array(EXPRESSIONS), 4800)
+    corpus = protocol.Corpus(
+        frames, weights, labels, np.zeros(len(labels), dtype=int), ("d",), 120.0
+    )
+    rng = np.random.default_rng(4)
+    return RunData.of(corpus, Rig(frames[0], rng.normal(0, 5, size=(14, 53, 3))))
+
+
+def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
+    from retarget_lib import experiments
+
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    run = _run_data()
+    cfg = experiments.thesis_config(blendshapes=("smile",), hidden=200)
+    first = experiments.cross_validate(cfg, run_data=run, profile_name="book")
+    assert first.config.hidden == 16 and first.config.first_iterations == 300
+    assert len(first.folds) == 5 and not first.cached
+    assert first.total == pytest.approx(sum(f["total"] for f in first.folds))
+    assert len(first.column()) == 6 and sum(first.counts) == 5 * 1000  # every window once, 1 shape
+    again = experiments.cross_validate(cfg, run_data=run, profile_name="book")
+    assert again.cached and again.column() == first.column()
+    other = experiments.cross_validate(
+        experiments.thesis_config(blendshapes=("smile",), hidden=200, scheme="round"),
+        run_data=run, profile_name="book",
+    )  # fmt: skip
+    assert not other.cached
+    assert len(list(tmp_path.glob("*.json"))) == 2
+    with pytest.raises(ValueError, match="unknown profile 'huge'"):
+        experiments.profile("huge")
