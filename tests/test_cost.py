@@ -68,3 +68,16 @@ def test_cost_rejects_mismatched_or_missing_input():
         evaluate.cost_table({"angry": w}, {"sad": frames}, rig)
     with pytest.raises(ValueError, match="name of the sum row"):
         evaluate.cost_table({"total": w}, {"total": frames}, rig)
+
+
+def test_plateaus_and_jumps_tell_steps_from_smooth_motion():
+    t = np.linspace(0, 1, 120)
+    smooth = np.tile(0.5 + 0.4 * np.sin(2 * np.pi * t)[:, None], (1, 14))
+    steps = np.round(smooth * 2) / 2  # three levels, long plateaus and big jumps
+    assert np.all(evaluate.plateau_length(smooth) == pytest.approx(1.0))
+    assert np.all(evaluate.plateau_length(steps) > 20)
+    assert np.all(evaluate.jump_share(smooth) == 0)
+    assert np.all(evaluate.jump_share(steps) > 0)
+    assert evaluate.plateau_length(np.zeros((10, 14)))[0] == 10
+    with pytest.raises(ValueError, match="at least 2 frames"):
+        evaluate.jump_share(np.zeros((1, 14)))

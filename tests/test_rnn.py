@@ -261,3 +261,12 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("*.json"))) == 2
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         experiments.profile("huge")
+
+
+def test_training_flops_match_the_thesis_figure():
+    from retarget_lib import experiments, thesis
+
+    best = RNNConfig(**thesis.BEST_SETUP)
+    assert 3e16 < experiments.training_flops(best) < 6e16  # "about 4e16"
+    small = experiments.profile("book").scale(best)
+    assert experiments.training_flops(small) < 1e-3 * experiments.training_flops(best)

@@ -128,3 +128,25 @@ def cost_table(
     table = {e: cost(weights[e], frames[e], rig) for e in order}
     table["total"] = {r: sum(table[e][r] for e in order) for r in COST_REGIONS}
     return table
+
+
+def plateau_length(weights: np.ndarray) -> np.ndarray:
+    """``(14,)``: the mean length, in frames, of runs over which a weight does not change at all.
+
+    Section 4.2 of the thesis describes RNN output that "is the same for a
+    couple of frames" and then jumps; this measures the first half of that.
+    Continuous estimates (the solve, the RBFN) give runs of about 1 frame.
+    """
+    w = _weights(weights)
+    if len(w) < 2:
+        raise ValueError(f"plateau_length needs at least 2 frames, got {len(w)}")
+    changes = (np.diff(w, axis=0) != 0).sum(axis=0)
+    return len(w) / (changes + 1)
+
+
+def jump_share(weights: np.ndarray, threshold: float = 0.1) -> np.ndarray:
+    """``(14,)``: the share of frame-to-frame steps larger than ``threshold`` (the other half)."""
+    w = _weights(weights)
+    if len(w) < 2:
+        raise ValueError(f"jump_share needs at least 2 frames, got {len(w)}")
+    return (np.abs(np.diff(w, axis=0)) > threshold).mean(axis=0)

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from . import data, evaluate, protocol
-from .markers import BLENDSHAPES
+from .markers import BLENDSHAPES, input_features
 from .rig import Rig
 from .rnn import RNNConfig, fit_many
 from .rnn.quantise import to_integers
@@ -196,6 +196,35 @@ def code_fingerprint() -> str:
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
+
+
+def training_flops(config: RNNConfig) -> float:
+    """Floating-point operations to train one retargeter of ``config`` (forward and backward).
+
+    Counts the LSTM's matrix products (3 times the forward products, for the
+    backward pass) of every first-stage model and of ten second-stage models
+    per blendshape and side (the thesis's count for the split schemes). With
+    the thesis's best setup this gives about 4e16, the figure quoted for its
+    19 h 38 min of training.
+    """
+    h = config.hidden
+    sides = len(config.sides)
+
+    def stage(iterations: int, batch: int) -> float:
+        total = 0.0
+        for b in config.blendshapes:
+            d = len(input_features(b, config.inputs))
+            step = 4 * h * (d + h) + (config.layers - 1) * 4 * h * 2 * h
+            total += 3 * 2 * step * config.steps * batch * iterations * sides
+        return total
+
+    first = stage(config.first_iterations, config.first_batch)
+    second = (
+        0.0
+        if config.scheme == "basic"
+        else 10 * stage(config.second_iterations, config.second_batch)
+    )
+    return first + second
 
 
 def window_steps(config: RNNConfig) -> int:

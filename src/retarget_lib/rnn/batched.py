@@ -324,32 +324,41 @@ def train(
     return losses
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def probabilities(
     stack: StackedLSTM,
     specs: list[ModelSpec],
     features: torch.Tensor,
     queries: list[np.ndarray],
     *,
-    chunk: int = 4096,
+    chunk: int = 2048,
+    group: int = 16,
 ) -> list[np.ndarray]:
-    """Class probabilities of every model on its own query frames: one ``(n_i, C_i)`` array each."""
+    """Class probabilities of every model on its own query frames: one ``(n_i, C_i)`` array each.
+
+    Models with ragged numbers of queries (the second stage) are run in groups
+    of similar size so that little work goes into padding.
+    """
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
-    width = max((len(q) for q in queries), default=0)
     out = [np.zeros((len(q), c)) for q, c in zip(queries, stack.n_classes, strict=True)]
-    if width == 0:
-        return out
-    padded = _padded([np.asarray(q) for q in queries], 0).to(device)
+    order = sorted(range(len(queries)), key=lambda i: len(queries[i]))
     stack.eval()
-    for lo in range(0, width, chunk):
-        block = padded[:, lo : lo + chunk]
-        p = torch.softmax(stack(gather_inputs(features, block, offsets, columns)), dim=-1)
-        p = p.double().cpu().numpy()
-        for i, q in enumerate(queries):
-            n = min(len(q) - lo, block.shape[1])
-            if n > 0:
-                out[i][lo : lo + n] = p[i, :n, : stack.n_classes[i]]
+    for g in range(0, len(order), group):
+        members = [i for i in order[g : g + group] if len(queries[i])]
+        if not members:
+            continue
+        sub = stack.subset(members) if len(members) < stack.n_models else stack
+        idx = torch.as_tensor(members, device=device)
+        padded = _padded([np.asarray(queries[i]) for i in members], 0).to(device)
+        for lo in range(0, padded.shape[1], chunk):
+            block = padded[:, lo : lo + chunk]
+            x = gather_inputs(features, block, offsets[idx], columns[idx])
+            p = torch.softmax(sub(x), dim=-1).double().cpu().numpy()
+            for k, i in enumerate(members):
+                n = min(len(queries[i]) - lo, block.shape[1])
+                if n > 0:
+                    out[i][lo : lo + n] = p[k, :n, : stack.n_classes[i]]
     return out
 
 

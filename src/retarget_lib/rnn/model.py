@@ -181,30 +181,26 @@ class RNNRetargeter:
         n = len(mids)
         first = np.zeros((len(BLENDSHAPES), n), dtype=np.int64)
         second = np.zeros_like(first)
-        stack1, slots1 = self.stacks[0], self.slots[0]
-        specs1 = [self._spec(s) for s in slots1]
-        probs = batched.probabilities(stack1, specs1, feats, [mids] * len(slots1))
         joint: dict[int, np.ndarray] = {}
-        for slot, p in zip(slots1, probs, strict=True):
-            joint[slot.blendshape] = joint.get(slot.blendshape, 1.0) * p
+        for stack, slots in self._stage(0):
+            probs = batched.probabilities(stack, self._specs(slots), feats, [mids] * len(slots))
+            for slot, p in zip(slots, probs, strict=True):
+                joint[slot.blendshape] = joint.get(slot.blendshape, 1.0) * p
         for b, p in joint.items():
             first[b] = p.argmax(axis=1)
         sizes = n_second(cfg.scheme)
         for b in joint:  # dozens without a model: their middle value
             for d, size in enumerate(sizes):
                 second[b, first[b] == d] = (size - 1) // 2
-        if len(self.stacks) > 1:
-            stack2, slots2 = self.stacks[1], self.slots[1]
-            rows = [np.flatnonzero(first[s.blendshape] == s.dozen) for s in slots2]
-            probs = batched.probabilities(
-                stack2, [self._spec(s) for s in slots2], feats, [mids[r] for r in rows]
-            )
-            joint2: dict[tuple[int, int], np.ndarray] = {}
-            for slot, p in zip(slots2, probs, strict=True):
+        joint2: dict[tuple[int, int], np.ndarray] = {}
+        for stack, slots in self._stage(1):
+            rows = [np.flatnonzero(first[s.blendshape] == s.dozen) for s in slots]
+            probs = batched.probabilities(stack, self._specs(slots), feats, [mids[r] for r in rows])
+            for slot, p in zip(slots, probs, strict=True):
                 key = (slot.blendshape, slot.dozen)
                 joint2[key] = joint2.get(key, 1.0) * p
-            for (b, d), p in joint2.items():
-                second[b, first[b] == d] = p.argmax(axis=1)
+        for (b, d), p in joint2.items():
+            second[b, first[b] == d] = p.argmax(axis=1)
         out = np.zeros((n, len(BLENDSHAPES)))
         for b in joint:
             out[:, b] = join_weights(first[b], second[b], cfg.scheme)
@@ -224,17 +220,24 @@ class RNNRetargeter:
             out[mids] = self.predict_windows(frames, mids, device=device)
         return out
 
-    def _spec(self, slot: _Slot) -> batched.ModelSpec:
+    def _stage(self, stage: int) -> list[tuple[batched.StackedLSTM, list[_Slot]]]:
+        """The stacks (one per input size) holding the models of ``stage`` (0: first, 1: second)."""
+        return [(s, x) for s, x in zip(self.stacks, self.slots, strict=True) if x[0].stage == stage]
+
+    def _specs(self, slots: list[_Slot]) -> list[batched.ModelSpec]:
+        """What each model reads (its frames and columns), for prediction."""
         cfg = self.config
-        side = _SIDES[slot.side]
-        return batched.ModelSpec(
-            middles=np.zeros(0, dtype=np.int64),
-            labels=np.zeros(0, dtype=np.int64),
-            n_classes=0,
-            offsets=cfg.offsets(side),
-            columns=input_features(BLENDSHAPES[slot.blendshape], cfg.inputs),
-            seed=0,
-        )
+        return [
+            batched.ModelSpec(
+                middles=np.zeros(0, dtype=np.int64),
+                labels=np.zeros(0, dtype=np.int64),
+                n_classes=0,
+                offsets=cfg.offsets(_SIDES[slot.side]),
+                columns=input_features(BLENDSHAPES[slot.blendshape], cfg.inputs),
+                seed=0,
+            )
+            for slot in slots
+        ]
 
     # ------------------------------------------------------------------- storage
 
@@ -376,7 +379,7 @@ def fit_many(
         raise ValueError("fit: every training set needs at least one middle frame")
     chosen = [BLENDSHAPES.index(b) for b in cfg.blendshapes]
     sizes = n_second(cfg.scheme)
-    groups: list[list[tuple[int, _Slot, batched.ModelSpec]]] = [[], []]
+    models: list[tuple[int, _Slot, batched.ModelSpec]] = []
     untrained: list[list[tuple[str, int]]] = [[] for _ in folds]
     for f, mids in enumerate(folds):
         for b in chosen:
@@ -384,7 +387,7 @@ def fit_many(
             cols = input_features(BLENDSHAPES[b], cfg.inputs)
             for s, side in enumerate(cfg.sides):
                 offs = cfg.offsets(side)
-                groups[0].append(
+                models.append(
                     (f, _Slot(b, s, 0, 0), batched.ModelSpec(
                         mids, first, n_first(cfg.scheme), offs, cols, _seed(cfg.seed, b, s, 0, 0)
                     ))
@@ -397,7 +400,7 @@ def fit_many(
                         if s == 0:
                             untrained[f].append((BLENDSHAPES[b], d))
                         continue
-                    groups[1].append(
+                    models.append(
                         (f, _Slot(b, s, 1, d), batched.ModelSpec(
                             mids[sel], second[sel], size, offs, cols, _seed(cfg.seed, b, s, 1, d)
                         ))
@@ -405,12 +408,16 @@ def fit_many(
     out = [RNNRetargeter(cfg) for _ in folds]
     for r, missing in zip(out, untrained, strict=True):
         r.mean, r.scale, r.untrained = mean, scale, missing
-    settings = [
-        (cfg.first_iterations, cfg.first_batch, "first stage"),
-        (cfg.second_iterations, cfg.second_batch, "second stage"),
-    ]
-    for group, (iterations, batch, label) in zip(groups, settings, strict=True):
-        if not group or iterations == 0:
+    settings = {
+        0: (cfg.first_iterations, cfg.first_batch, "first stage"),
+        1: (cfg.second_iterations, cfg.second_batch, "second stage"),
+    }
+    # one stack per stage and input size: no model pays for another's wider input
+    keys = sorted({(slot.stage, len(spec.columns)) for _, slot, spec in models})
+    for stage, width in keys:
+        group = [m for m in models if m[1].stage == stage and len(m[2].columns) == width]
+        iterations, batch, label = settings[stage]
+        if iterations == 0:
             continue
         specs = [g[2] for g in group]
         stack = _new_stack(
@@ -427,7 +434,7 @@ def fit_many(
             batch=batch,
             learning_rate=cfg.learning_rate,
             progress=progress,
-            description=f"{label}: {len(specs)} models",
+            description=f"{label}: {len(specs)} models of {width} inputs",
         )
         for f, r in enumerate(out):
             idx = [i for i, g in enumerate(group) if g[0] == f]

@@ -1,0 +1,119 @@
+"""Benchmark: training the RNN's many small LSTM classifiers as one stack, and inference.
+
+Targets (issue 5): training throughput at least 3 times that of a loop over
+independent ``torch.nn.LSTM`` models of the same sizes trained one after
+another (the thesis's way), with the achieved GFLOP/s beside a torch matrix
+product measured in the same run; inference for 12 000 frames and all 14
+blendshapes in at most 1 s.
+
+Workloads: ``book``, the first-stage models of one cross-validation run of
+section 5.3.1 at the book profile (5 folds x 14 blendshapes, 32 hidden
+units, batch 100, 2 time steps, all 159 inputs); ``paper``, the first stage
+of one fold of the thesis's best setup (14 blendshapes x 2 sides, 700 units,
+2 cells, batch 200). The loop is timed on a subset of its models and scaled
+to all of them. Run: ``python benchmarks/bench_rnn.py [--paper]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from retarget_lib import experiments
+from retarget_lib.rnn import RNNConfig, RNNRetargeter
+from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, train, train_one_by_one
+
+
+def lstm_flops(models: int, iterations: int, batch: int, steps: int, inputs: int, hidden: int, layers: int) -> float:  # fmt: skip
+    """Floating-point operations of training: 3 x the forward products (forward + backward)."""
+    per_step = 4 * hidden * (inputs + hidden) + (layers - 1) * 4 * hidden * 2 * hidden
+    return 3.0 * 2 * per_step * steps * batch * iterations * models
+
+
+def matmul_gflops(size: int = 2048, repeats: int = 5) -> float:
+    """GFLOP/s of a float32 ``size x size`` matrix product, the machine's reference."""
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    a @ b
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return 2 * size**3 * repeats / (time.perf_counter() - t0) / 1e9
+
+
+def training(models: int, hidden: int, layers: int, batch: int, iterations: int, loop_models: int) -> None:  # fmt: skip
+    """Time the stack against the loop on one workload and print both."""
+    rng = np.random.default_rng(0)
+    n_frames, n_in, steps = 20_000, 159, 2
+    feats = torch.from_numpy(
+        np.hstack([rng.normal(size=(n_frames, n_in)), np.zeros((n_frames, 1))]).astype(np.float32)
+    )
+    specs = [
+        ModelSpec(
+            rng.choice(np.arange(5, n_frames), 8000),
+            rng.integers(0, 11, 8000),
+            11,
+            np.array([-1, 0]),
+            np.arange(n_in),
+            seed=i,
+        )
+        for i in range(models)
+    ]
+    stack = StackedLSTM([n_in] * models, [11] * models, hidden, layers, seeds=list(range(models)))
+    loop = [stack.export(i) for i in range(loop_models)]
+    t0 = time.perf_counter()
+    train(stack, specs, feats, iterations=iterations, batch=batch, progress=False)
+    stacked_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    train_one_by_one(loop, specs[:loop_models], feats, iterations=iterations, batch=batch)
+    loop_s = (time.perf_counter() - t0) * models / loop_models
+    flops = lstm_flops(models, iterations, batch, steps, n_in, hidden, layers)
+    print(
+        f"  {models} models, {hidden} units x {layers}, batch {batch}, {iterations} iterations: "
+        f"stacked {stacked_s:.2f} s ({flops / stacked_s / 1e9:.1f} GFLOP/s), "
+        f"loop of nn.LSTM {loop_s:.2f} s (timed on {loop_models} models; {flops / loop_s / 1e9:.1f} GFLOP/s)"
+    )
+    print(f"  throughput ratio stacked / loop: {loop_s / stacked_s:.1f}x (target >= 3x)")
+
+
+def inference(config: RNNConfig, label: str) -> None:
+    """Time predicting 12 000 frames for all 14 blendshapes with (untrained-size) models."""
+    rng = np.random.default_rng(1)
+    frames = rng.normal(0, 30, size=(12_000, 53, 3))
+    weights = rng.uniform(size=(12_000, 14))
+    tiny = RNNConfig(**{**config.__dict__, "first_iterations": 1, "second_iterations": 1})
+    rnn = RNNRetargeter(tiny).fit(frames, weights, np.arange(20, 11_980, 7), progress=False)
+    rnn.predict(frames[:500])
+    t0 = time.perf_counter()
+    rnn.predict(frames)
+    print(f"  {label}: predicting 12 000 frames x 14 blendshapes took {time.perf_counter() - t0:.2f} s (target <= 1 s)")  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--paper", action="store_true", help="also time the thesis-sized workload")
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+    print(f"reference: float32 2048 x 2048 matrix product {matmul_gflops():.1f} GFLOP/s")
+    book = experiments.profile("book").scale(experiments.thesis_config())
+    print("training, book workload (one cross-validation run of 5.3.1, first stage):")
+    training(5 * 14, book.hidden, 1, book.first_batch, 100, loop_models=14)
+    if args.paper:
+        print("training, paper workload (one fold of the best setup, first stage):")
+        training(28, 700, 2, 200, 5, loop_models=4)
+    print("inference:")
+    inference(book, "book profile, section 5.3.1 setup (LSTM)")
+    best = experiments.thesis_config(direction="blstm", inputs="regions", layers=2, hidden=700)
+    inference(
+        experiments.profile("book").scale(best),
+        "book profile, best setup (BLSTM, regions, 2 cells)",
+    )
+    if args.paper:
+        inference(best, "paper sizes, best setup")
+
+
+if __name__ == "__main__":
+    main()
