@@ -13,6 +13,7 @@ parts:
       - file: book/solve
       - file: book/characters
       - file: book/rbfn
+      - file: book/rnn
   - caption: "Back matter"
     chapters:
       - file: book/bibliography

@@ -157,7 +157,7 @@ class RNNRetargeter:
             weights: ``(T, 14)`` the targets (solved weights) of those frames.
             middles: ``(n,)`` frames to learn; each needs the margins of the
                 configuration inside ``frames`` (windows from the protocol do).
-            device: ``"cpu"`` (default) or ``"cuda"``.
+            device: ``"cpu"`` (default) or ``"cuda"``; prediction then runs there too.
             progress: show progress bars (default: for long runs).
         """
         trained = fit_many(
@@ -174,7 +174,7 @@ class RNNRetargeter:
         """Weights ``(n, 14)`` of the frames ``middles`` of ``frames`` ``(T, 53, 3)``."""
         if not self.stacks:
             raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
-        dev = _device(device)
+        dev = self._on(device)
         feats = _features(frames, self.mean, self.scale, dev)
         mids = _check_middles(middles, len(frames), self.config.margins)
         cfg = self.config
@@ -206,6 +206,31 @@ class RNNRetargeter:
             out[:, b] = join_weights(first[b], second[b], cfg.scheme)
         return out
 
+    def first_stage_probabilities(
+        self, frames: np.ndarray, middles: np.ndarray, blendshape: str
+    ) -> dict[str, np.ndarray]:
+        """Each side's first-stage class probabilities ``(n, classes)`` for one blendshape.
+
+        With ``direction="blstm"`` the prediction is the argmax of the product
+        of the ``"backward"`` and ``"forward"`` entries.
+        """
+        if not self.stacks:
+            raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
+        b = BLENDSHAPES.index(blendshape)
+        feats = _features(frames, self.mean, self.scale, self._on(None))
+        mids = _check_middles(middles, len(frames), self.config.margins)
+        out = {}
+        for stack, slots in self._stage(0):
+            wanted = [i for i, s in enumerate(slots) if s.blendshape == b]
+            if wanted:
+                sub = stack.subset(wanted)
+                picked = [slots[i] for i in wanted]
+                probs = batched.probabilities(sub, self._specs(picked), feats, [mids] * len(wanted))
+                out.update({_SIDES[s.side]: p for s, p in zip(picked, probs, strict=True)})
+        if not out:
+            raise ValueError(f"no model for blendshape {blendshape!r} in this retargeter")
+        return out
+
     def predict(self, frames: np.ndarray, *, device: str | None = None) -> np.ndarray:
         """Weights ``(T, 14)`` for a contiguous sequence of frames ``(T, 53, 3)``.
 
@@ -219,6 +244,12 @@ class RNNRetargeter:
         if len(mids):
             out[mids] = self.predict_windows(frames, mids, device=device)
         return out
+
+    def _on(self, device: str | None) -> torch.device:
+        """The device to predict on (default: where the models are); moves them there."""
+        dev = _device(device) if device else self.stacks[0].out_weight.device
+        self.stacks = [s.to(dev) for s in self.stacks]
+        return dev
 
     def _stage(self, stage: int) -> list[tuple[batched.StackedLSTM, list[_Slot]]]:
         """The stacks (one per input size) holding the models of ``stage`` (0: first, 1: second)."""
