@@ -14,6 +14,7 @@ parts:
       - file: book/characters
       - file: book/rbfn
       - file: book/rnn
+      - file: book/rnn_multiple
   - caption: "Back matter"
     chapters:
       - file: book/bibliography
