@@ -270,3 +270,15 @@ def test_training_flops_match_the_thesis_figure():
     assert 3e16 < experiments.training_flops(best) < 6e16  # "about 4e16"
     small = experiments.profile("book").scale(best)
     assert experiments.training_flops(small) < 1e-3 * experiments.training_flops(best)
+
+
+def test_shared_queries_take_the_projection_shortcut_with_the_same_result():
+    feats, specs = _toy()
+    stack = StackedLSTM([len(s.columns) for s in specs], [s.n_classes for s in specs], 6,
+                        layers=2, seeds=[s.seed for s in specs], dtype=torch.float64)  # fmt: skip
+    q = np.arange(5, 80)
+    fast = probabilities(stack, specs, feats, [q] * 3)  # shared: one projection per frame
+    slow = probabilities(stack, specs, feats, [q, q.copy()[::-1][::-1], q[:-1]])  # not shared
+    for a, b in zip(fast[:2], slow[:2], strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    np.testing.assert_allclose(fast[2][:-1], slow[2], atol=1e-12)

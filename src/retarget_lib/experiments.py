@@ -281,9 +281,11 @@ def cross_validate(
         use_cache: read and write the result cache.
         run_data: the corpus to use (default: :func:`book_data`).
         device: ``"cpu"`` (default) or ``"cuda"``.
-        progress: progress bars (default: for long runs).
+        progress: progress bars (default: in the ``paper`` profile, whose runs
+            take hours; ``book`` runs take seconds and stay quiet).
     """
     prof = profile(profile_name)
+    progress = prof.name == "paper" if progress is None else progress
     cfg = prof.scale(config) if scale else config
     book = run_data or book_data()
     key = _key(cfg, prof, seed, stratified, book.fingerprint)

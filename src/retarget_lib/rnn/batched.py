@@ -141,20 +141,28 @@ class StackedLSTM(nn.Module):
         self.out_weight[i] = 0
         self.out_weight[i, :, :c] = out.to(self.out_weight.dtype)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Class scores ``(M, B, C)`` for inputs ``(M, B, S, D)`` (padded classes at ``-inf``)."""
-        m, b, steps, _ = x.shape
+    def forward(
+        self, x: torch.Tensor | None, first_inputs: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Class scores ``(M, B, C)`` for inputs ``(M, B, S, D)`` (padded classes at ``-inf``).
+
+        ``first_inputs`` ``(M, B, S, 4H)``, when given, replaces the first
+        layer's input product ``x @ W_x + b`` (see :meth:`project`); ``x`` is
+        then not used.
+        """
         seq = x
         h = None
-        for w_x, w_h, bias in zip(
-            self.input_kernels, self.hidden_kernels, self.biases, strict=True
-        ):
-            if self.training and self.dropout:
-                seq = nn.functional.dropout(seq, self.dropout, training=True)
-            # input part of every step at once: (M, B*S, D) @ (M, D, 4H), plus the bias
-            pre = torch.baddbmm(bias, seq.reshape(m, b * steps, -1), w_x).reshape(m, b, steps, -1)
-            h = x.new_zeros(m, b, self.hidden)
-            c = x.new_zeros(m, b, self.hidden)
+        for k, w_h in enumerate(self.hidden_kernels):
+            if k == 0 and first_inputs is not None:
+                pre = first_inputs
+            else:
+                assert seq is not None
+                if self.training and self.dropout:
+                    seq = nn.functional.dropout(seq, self.dropout, training=True)
+                pre = self.project(seq, k)
+            m, b, steps, _ = pre.shape
+            h = pre.new_zeros(m, b, self.hidden)
+            c = pre.new_zeros(m, b, self.hidden)
             outputs = []
             for t in range(steps):
                 gates = pre[:, :, t] + torch.bmm(h, w_h)
@@ -165,6 +173,13 @@ class StackedLSTM(nn.Module):
             seq = torch.stack(outputs, dim=2)
         assert h is not None
         return torch.baddbmm(self.out_bias, h, self.out_weight) + self.class_mask
+
+    def project(self, x: torch.Tensor, layer: int = 0) -> torch.Tensor:
+        """A layer's input product plus bias, ``(M, ..., 4H)`` for inputs ``(M, ..., D)``."""
+        m, n_in = x.shape[0], x.shape[-1]
+        flat = x.reshape(m, -1, n_in)
+        out = torch.baddbmm(self.biases[layer], flat, self.input_kernels[layer])
+        return out.reshape(*x.shape[:-1], -1)
 
     def subset(self, indices: list[int]) -> StackedLSTM:
         """A new stack holding copies of the models ``indices`` of this one."""
@@ -336,25 +351,37 @@ def probabilities(
 ) -> list[np.ndarray]:
     """Class probabilities of every model on its own query frames: one ``(n_i, C_i)`` array each.
 
-    Models with ragged numbers of queries (the second stage) are run in groups
-    of similar size so that little work goes into padding.
+    When all models read the same frames (the first stage), each frame's
+    first-layer input product is computed once instead of once per window and
+    time step. Models with ragged numbers of queries (the second stage) run
+    in groups of similar size, so that little work goes into padding.
     """
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
     out = [np.zeros((len(q), c)) for q, c in zip(queries, stack.n_classes, strict=True)]
     order = sorted(range(len(queries)), key=lambda i: len(queries[i]))
     stack.eval()
-    for g in range(0, len(order), group):
-        members = [i for i in order[g : g + group] if len(queries[i])]
+    shared = all(np.array_equal(queries[0], q) for q in queries[1:])
+    size = len(order) if shared else group
+    for g in range(0, len(order), size):
+        members = [i for i in order[g : g + size] if len(queries[i])]
         if not members:
             continue
-        sub = stack.subset(members) if len(members) < stack.n_models else stack
+        sub = stack if members == list(range(stack.n_models)) else stack.subset(members)
         idx = torch.as_tensor(members, device=device)
         padded = _padded([np.asarray(queries[i]) for i in members], 0).to(device)
         for lo in range(0, padded.shape[1], chunk):
             block = padded[:, lo : lo + chunk]
-            x = gather_inputs(features, block, offsets[idx], columns[idx])
-            p = torch.softmax(sub(x), dim=-1).double().cpu().numpy()
+            if shared:  # every model reads the same frames: project each frame once, not per window
+                frames = block[:1, :, None] + offsets[idx][:, None, :]  # (M, B, S)
+                unique, where = torch.unique(frames, return_inverse=True)
+                x = features[unique][:, columns[idx]].permute(1, 0, 2)  # (M, U, D)
+                projected = sub.project(x)  # (M, U, 4H)
+                rows = torch.arange(len(members), device=device)[:, None, None]
+                scores = sub(None, first_inputs=projected[rows, where])
+            else:
+                scores = sub(gather_inputs(features, block, offsets[idx], columns[idx]))
+            p = torch.softmax(scores, dim=-1).double().cpu().numpy()
             for k, i in enumerate(members):
                 n = min(len(queries[i]) - lo, block.shape[1])
                 if n > 0:
