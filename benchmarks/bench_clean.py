@@ -13,12 +13,11 @@ number of frames).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from retarget_lib import synth
 from retarget_lib.clean import clean, clean_reference
+from retarget_lib.report import best_time
 
 FRAMES = 100_000
 REFERENCE_FRAMES = 3_000
@@ -39,16 +38,6 @@ def jump_runs(jump: np.ndarray) -> int:
     return int(starts.sum())
 
 
-def best_of(runs: int, func, *args) -> float:
-    """The fastest of ``runs`` calls, in seconds."""
-    best = float("inf")
-    for _ in range(runs):
-        start = time.perf_counter()
-        func(*args)
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def main() -> None:
     xyz = realistic_mocap()
     _, report = clean(xyz)
@@ -63,13 +52,15 @@ def main() -> None:
         f"jump rule: {jump_runs(report.jump)} runs of rejected values "
         f"({int(report.jump.sum())} coordinate values); marker-frames replaced: {changed}"
     )
-    fast = best_of(5, clean, xyz)
+    fast = best_time(lambda: clean(xyz), 5, warm_up=False)
     verdict = "ok" if fast <= TARGET_S else "TOO SLOW"
     print(f"clean {len(xyz)} frames: {fast:.3f} s (target <= {TARGET_S:g} s, best of 5): {verdict}")
     middle = (len(xyz) - REFERENCE_FRAMES) // 2
     part = xyz[middle : middle + REFERENCE_FRAMES]
-    reference = best_of(1, clean_reference, part) * len(xyz) / REFERENCE_FRAMES
-    fast_part = best_of(5, clean, part)
+    reference = (
+        best_time(lambda: clean_reference(part), 1, warm_up=False) * len(xyz) / REFERENCE_FRAMES
+    )
+    fast_part = best_time(lambda: clean(part), 5, warm_up=False)
     print(
         f"clean_reference (timed on {REFERENCE_FRAMES} frames, extrapolated to {len(xyz)}): "
         f"{reference:.0f} s; speed-up {reference / fast:.0f}x "

@@ -12,24 +12,13 @@ widths). The thesis's own times (Table 17) are printed beside ours. Run:
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 
 from retarget_lib import data, protocol, thesis
 from retarget_lib.rbf import RBFN
-
-
-def best_of(repeats: int, fn) -> float:
-    """The fastest of ``repeats`` calls of ``fn``, in seconds (after one warm-up call)."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from retarget_lib.report import best_time
 
 
 def main() -> None:
@@ -44,18 +33,18 @@ def main() -> None:
     test = np.concatenate([t.index for t in split.tests.values()])
     x, t, q = corpus.frames[train], corpus.weights[train], corpus.frames[test]
 
-    fit = best_of(args.repeats, lambda: RBFN().fit(x, t))
+    fit = best_time(lambda: RBFN().fit(x, t), args.repeats)
     net = RBFN().fit(x, t)
-    predict = best_of(args.repeats, lambda: net.predict(q))
+    predict = best_time(lambda: net.predict(q), args.repeats)
 
     flat_x, flat_q = x.reshape(len(x), -1), q.reshape(len(q), -1)
     epsilon = 1.0 / float(np.mean(net.widths))
-    scipy_fit = best_of(
-        args.repeats,
+    scipy_fit = best_time(
         lambda: RBFInterpolator(flat_x, t, kernel="multiquadric", epsilon=epsilon, degree=-1),
+        args.repeats,
     )
     reference = RBFInterpolator(flat_x, t, kernel="multiquadric", epsilon=epsilon, degree=-1)
-    scipy_predict = best_of(args.repeats, lambda: reference(flat_q))
+    scipy_predict = best_time(lambda: reference(flat_q), args.repeats)
 
     train_s, test_s = thesis.TABLE_17_S["RBFN"]
     print(f"centres: {len(x)}; test frames: {len(q)} (synthetic session, seed {args.seed})")

@@ -9,22 +9,12 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 from retarget_lib.iemocap import Mocap, read_mocap, write_mocap
-
-
-def best_of(fn, repeats: int) -> float:
-    """Best wall time of ``repeats`` calls, in seconds."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from retarget_lib.report import best_time
 
 
 def main() -> None:
@@ -40,8 +30,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = write_mocap(Path(tmp) / "bench.txt", mocap, decimals=4)
         size = path.stat().st_size / 1e6
-        ours = best_of(lambda: read_mocap(path), args.repeats)
-        base = best_of(lambda: np.genfromtxt(path, skip_header=2), 1)
+        ours = best_time(lambda: read_mocap(path), args.repeats, warm_up=False)
+        base = best_time(lambda: np.genfromtxt(path, skip_header=2), 1, warm_up=False)
         check = read_mocap(path)
         ref = np.genfromtxt(path, skip_header=2)
         assert np.array_equal(check.xyz.reshape(t, -1), ref[:, 2:], equal_nan=True)

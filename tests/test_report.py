@@ -1,10 +1,12 @@
-"""Markdown tables for chapters."""
+"""Markdown tables and timings for chapters."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
-from retarget_lib.report import markdown_table
+from retarget_lib.report import best_time, markdown_table
 
 
 def test_markdown_table_formats_cells():
@@ -23,3 +25,17 @@ def test_markdown_table_checks_rows_and_alignment():
         markdown_table(["a", "b"], [[1]])
     with pytest.raises(ValueError, match="align must be"):
         markdown_table(["a", "b"], [[1, 2]], align="lx")
+
+
+def test_best_time_is_the_fastest_call_and_warms_up_once():
+    calls = []
+    delays = iter([0.0, 0.03, 0.001, 0.02])
+
+    def work():
+        calls.append(1)
+        time.sleep(next(delays))
+
+    t = best_time(work, 3)
+    assert len(calls) == 4 and 0.001 <= t < 0.02
+    with pytest.raises(ValueError, match="repeats"):
+        best_time(work, 0)

@@ -1,8 +1,9 @@
-"""Small helpers for showing results in chapters: tables as Markdown."""
+"""Small helpers for chapters and benchmarks: tables as Markdown, timings."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 
 from IPython.display import Markdown
 
@@ -40,3 +41,21 @@ def markdown_table(
         *("| " + " | ".join(_cell(v, digits) for v in r) + " |" for r in rows),
     ]
     return Markdown("\n".join(lines))
+
+
+def best_time(fn: Callable[[], object], repeats: int = 5, *, warm_up: bool = True) -> float:
+    """The fastest of ``repeats`` calls of ``fn``, in seconds (after one untimed call if ``warm_up``).
+
+    The minimum is the usual estimate of a function's own cost: slower runs
+    are slower because something else took the machine.
+    """
+    if repeats < 1:
+        raise ValueError(f"best_time: repeats must be at least 1, got {repeats}")
+    if warm_up:
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
