@@ -81,3 +81,12 @@ def test_plateaus_and_jumps_tell_steps_from_smooth_motion():
     assert evaluate.plateau_length(np.zeros((10, 14)))[0] == 10
     with pytest.raises(ValueError, match="at least 2 frames"):
         evaluate.jump_share(np.zeros((1, 14)))
+
+
+def test_paired_difference_of_fold_costs():
+    d = evaluate.paired_difference([10.0, 11.0, 9.0, 10.5, 10.0], [11.0, 12.5, 9.5, 11.0, 11.5])
+    assert d.mean == pytest.approx(-1.0) and d.wins == 5 and d.n == 5
+    diffs = np.array([-1.0, -1.5, -0.5, -0.5, -1.5])
+    assert d.t == pytest.approx(diffs.mean() / (diffs.std(ddof=1) / np.sqrt(5)))
+    with pytest.raises(ValueError, match="equal-length"):
+        evaluate.paired_difference([1.0, 2.0], [1.0])

@@ -39,3 +39,14 @@ def test_best_time_is_the_fastest_call_and_warms_up_once():
     assert len(calls) == 4 and 0.001 <= t < 0.02
     with pytest.raises(ValueError, match="repeats"):
         best_time(work, 0)
+
+
+def test_fold_table_has_the_thesis_layout():
+    from retarget_lib.report import fold_table
+
+    md = fold_table({"a": [1, 2, 3, 4, 5, 15], "b": [2, 2, 2, 2, 2, 10]}, "this book").data
+    lines = md.splitlines()
+    assert lines[0] == "| this book | a | b |" and lines[2] == "| Fold 1 | 1 | 2 |"
+    assert lines[-1] == "| Total | 15 | 10 |"
+    with pytest.raises(ValueError, match="6 values"):
+        fold_table({"a": [1, 2, 3]})

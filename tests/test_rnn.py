@@ -251,8 +251,11 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
     assert len(first.folds) == 5 and not first.cached
     assert first.total == pytest.approx(sum(f["total"] for f in first.folds))
     assert len(first.column()) == 6 and sum(first.counts) == 5 * 1000  # every window once, 1 shape
+    assert len(first.first_loss) == 100 and first.loss_every == 3
+    assert np.mean(first.first_loss[-10:]) < np.mean(first.first_loss[:10])  # it learned
     again = experiments.cross_validate(cfg, run_data=run, profile_name="book")
     assert again.cached and again.column() == first.column()
+    assert again.first_loss == first.first_loss
     other = experiments.cross_validate(
         experiments.thesis_config(blendshapes=("smile",), hidden=200, scheme="round"),
         run_data=run, profile_name="book",

@@ -26,7 +26,8 @@ any estimate with them directly.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -150,3 +151,34 @@ def jump_share(weights: np.ndarray, threshold: float = 0.1) -> np.ndarray:
     if len(w) < 2:
         raise ValueError(f"jump_share needs at least 2 frames, got {len(w)}")
     return (np.abs(np.diff(w, axis=0)) > threshold).mean(axis=0)
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """Fold-by-fold comparison of two settings run on the same folds.
+
+    Attributes:
+        mean: mean over the folds of ``a - b`` (negative: ``a`` costs less).
+        t: the paired t statistic, ``mean / (sd / sqrt(n))``; about 2.8 or more
+            in size is significant at 5 % (two-sided) for five folds.
+        wins: in how many folds ``a`` costs less than ``b``.
+        n: number of folds.
+    """
+
+    mean: float
+    t: float
+    wins: int
+    n: int
+
+
+def paired_difference(a: Sequence[float], b: Sequence[float]) -> PairedDifference:
+    """Compare per-fold costs ``a`` and ``b`` (same folds, same order)."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if x.shape != y.shape or x.ndim != 1 or len(x) < 2:
+        raise ValueError(
+            f"paired_difference: need two equal-length lists of >= 2 folds, got {x.shape} and {y.shape}"
+        )
+    d = x - y
+    sd = d.std(ddof=1)
+    t = float("inf") * np.sign(d.mean()) if sd == 0 else d.mean() / (sd / np.sqrt(len(d)))
+    return PairedDifference(float(d.mean()), float(t), int((d < 0).sum()), len(d))

@@ -127,6 +127,9 @@ class CVResult:
         target_counts: the same count for the solved targets of the test windows.
         windows: training windows per expression.
         train_s, predict_s: seconds spent training and predicting (all folds).
+        first_loss: the first stage's training loss (mean over its models) every
+            ``loss_every`` iterations, for judging whether training had converged.
+        loss_every: iterations between the entries of ``first_loss``.
         cached: whether this result was read from the cache.
     """
 
@@ -139,6 +142,8 @@ class CVResult:
     windows: int
     train_s: float
     predict_s: float
+    first_loss: tuple[float, ...] = ()
+    loss_every: int = 1
     cached: bool = False
 
     @property
@@ -323,6 +328,16 @@ def cross_validate(
         target_counts += np.bincount(
             to_integers(corpus.weights[test][:, chosen]).ravel(), minlength=101
         )
+    every = max(1, cfg.first_iterations // 100)
+    curves = [
+        np.asarray(c)
+        for c, x in zip(models[0].losses, models[0].slots, strict=True)
+        if x[0].stage == 0
+    ]
+    sizes = [
+        len(x) for x, _ in zip(models[0].slots, models[0].losses, strict=True) if x[0].stage == 0
+    ]
+    mean_loss = np.average(np.stack(curves), axis=0, weights=sizes)
     result = CVResult(
         config=cfg,
         profile=prof.name,
@@ -333,6 +348,8 @@ def cross_validate(
         windows=prof.windows_per_expression,
         train_s=train_s,
         predict_s=time.perf_counter() - t0,
+        first_loss=tuple(float(v) for v in mean_loss[::every]),
+        loss_every=every,
     )
     if use_cache:
         _write_json(path, result)
@@ -360,5 +377,7 @@ def _from_json(record: dict, config: RNNConfig) -> CVResult:
         windows=record["windows"],
         train_s=record["train_s"],
         predict_s=record["predict_s"],
+        first_loss=tuple(record["first_loss"]),
+        loss_every=record["loss_every"],
         cached=True,
     )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from IPython.display import Markdown
 
@@ -59,3 +59,20 @@ def best_time(fn: Callable[[], object], repeats: int = 5, *, warm_up: bool = Tru
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def fold_table(
+    columns: Mapping[str, Sequence[float]], corner: str = "", digits: int = 0
+) -> Markdown:
+    """The layout of the thesis's Tables 7 to 16: rows Fold 1-5 and Total, one column per setting.
+
+    Each column is the five fold costs followed by their total, as
+    :meth:`retarget_lib.experiments.CVResult.column` returns them and as the
+    tables of :mod:`retarget_lib.thesis` store them.
+    """
+    names = list(columns)
+    if any(len(columns[n]) != 6 for n in names):
+        raise ValueError("fold_table: every column needs 6 values (folds 1-5 and the total)")
+    rows = [[f"Fold {k + 1}", *(float(columns[n][k]) for n in names)] for k in range(5)]
+    rows.append(["Total", *(float(columns[n][5]) for n in names)])
+    return markdown_table([corner, *names], rows, digits=digits)
