@@ -15,6 +15,8 @@ parts:
       - file: book/rbfn
       - file: book/rnn
       - file: book/rnn_multiple
+      - file: book/rnn_hidden
+      - file: book/rnn_inputs
   - caption: "Back matter"
     chapters:
       - file: book/bibliography
