@@ -17,6 +17,7 @@ parts:
       - file: book/rnn_multiple
       - file: book/rnn_hidden
       - file: book/rnn_inputs
+      - file: book/rnn_dropout
   - caption: "Back matter"
     chapters:
       - file: book/bibliography

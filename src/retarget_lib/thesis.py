@@ -155,3 +155,9 @@ BEST_SETUP = {
     "learning_rate": 0.001,
 }
 """Section 6: the settings of the thesis's best RNN."""
+
+DROPOUT_SINGLE_FOLD: dict[float, float] = {0.25: 15190723.0155825, 0.5: 10451954.0207968}
+"""Section 5.3.5: the cost of one (unnamed) fold with dropout 0.25 and 0.5, BLSTM with regions.
+
+The thesis stopped after one fold because both were two to three times its best result.
+"""
