@@ -353,3 +353,17 @@ def test_live_image_player_renders_on_demand():
     assert player.slider.max == 4
     with pytest.raises(ValueError, match="at least 1"):
         widgets.LiveImagePlayer(render, 0)
+
+
+def test_plot_fold_costs_draws_one_line_per_fold_and_the_mean():
+    from retarget_lib.plotting import plot_fold_costs
+
+    fig, ax = plt.subplots()
+    plot_fold_costs({"a": [2, 2, 2, 2, 2, 10], "b": [1, 1, 1, 1, 3, 7]}, ax, title="t")
+    lines = ax.get_lines()
+    assert len(lines) == 6
+    np.testing.assert_allclose(lines[-1].get_ydata(), [1.0, 0.7])
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["a", "b"]
+    with pytest.raises(ValueError, match="positions"):
+        plot_fold_costs({"a": [1] * 5}, ax, x=[1, 2])
+    plt.close(fig)

@@ -285,3 +285,20 @@ def test_shared_queries_take_the_projection_shortcut_with_the_same_result():
     for a, b in zip(fast[:2], slow[:2], strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)
     np.testing.assert_allclose(fast[2][:-1], slow[2], atol=1e-12)
+
+
+def test_dropout_training_repeats_exactly_for_a_seed():
+    feats, specs = _toy()
+
+    def run():
+        st = StackedLSTM([len(s.columns) for s in specs], [s.n_classes for s in specs], 6,
+                         dropout=0.3, seeds=[s.seed for s in specs])  # fmt: skip
+        train(st, specs, feats.float(), iterations=20, batch=8)
+        return probabilities(st, specs, feats.float(), [np.arange(5, 40)] * 3)
+
+    torch.manual_seed(1)
+    a = run()
+    torch.manual_seed(2)  # the global generator must not matter
+    b = run()
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)

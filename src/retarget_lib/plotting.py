@@ -15,7 +15,7 @@ plots x as it is against z, with no mirroring needed.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from itertools import pairwise
 from typing import Literal
 
@@ -473,4 +473,40 @@ def plot_weights(
     ax.set_yticks(rows, names, fontsize=_SMALL - 1)
     ax.set_xlabel("time (s)", fontsize=_SMALL)
     _style(ax)
+    return ax
+
+
+def plot_fold_costs(
+    columns: Mapping[str, Sequence[float]],
+    ax: Axes | None = None,
+    *,
+    x: Sequence[float] | None = None,
+    reference: str | None = None,
+    title: str | None = None,
+) -> Axes:
+    """Cross-validation results in the manner of the thesis's Figures 5 to 14.
+
+    ``columns`` maps each setting to its fold costs (5 values, or the 6 of a
+    table column; a total at the end is ignored). Each fold is a grey line
+    across the settings, their mean a coloured one, all divided by the mean
+    fold cost of ``reference`` (default: the first setting). ``x`` places the
+    settings (default: evenly); the ticks carry the settings' names.
+    """
+    names = list(columns)
+    if not names:
+        raise ValueError("plot_fold_costs: no settings given")
+    folds = np.array([np.asarray(columns[n], dtype=float)[:5] for n in names])  # (settings, 5)
+    base = folds[names.index(reference if reference is not None else names[0])].mean()
+    pos = np.arange(len(names)) if x is None else np.asarray(x, dtype=float)
+    if len(pos) != len(names):
+        raise ValueError(f"plot_fold_costs: {len(pos)} positions for {len(names)} settings")
+    if ax is None:
+        ax = _new_axes((5.0, 3.2))
+    for k in range(folds.shape[1]):
+        ax.plot(pos, folds[:, k] / base, "o-", color="0.75", lw=0.8, ms=3)
+    ax.plot(pos, folds.mean(axis=1) / base, "o-", lw=2, label="mean of the folds")
+    ax.set_xticks(pos, names, fontsize=8)
+    ax.set_ylabel(f"fold cost / mean fold cost of {reference or names[0]}", fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
     return ax

@@ -142,13 +142,17 @@ class StackedLSTM(nn.Module):
         self.out_weight[i, :, :c] = out.to(self.out_weight.dtype)
 
     def forward(
-        self, x: torch.Tensor | None, first_inputs: torch.Tensor | None = None
+        self,
+        x: torch.Tensor | None,
+        first_inputs: torch.Tensor | None = None,
+        generator: torch.Generator | None = None,
     ) -> torch.Tensor:
         """Class scores ``(M, B, C)`` for inputs ``(M, B, S, D)`` (padded classes at ``-inf``).
 
         ``first_inputs`` ``(M, B, S, 4H)``, when given, replaces the first
         layer's input product ``x @ W_x + b`` (see :meth:`project`); ``x`` is
-        then not used.
+        then not used. ``generator`` draws the dropout masks while training
+        (so that a seeded run repeats exactly).
         """
         seq = x
         h = None
@@ -158,7 +162,10 @@ class StackedLSTM(nn.Module):
             else:
                 assert seq is not None
                 if self.training and self.dropout:
-                    seq = nn.functional.dropout(seq, self.dropout, training=True)
+                    keep = torch.rand(
+                        seq.shape, generator=generator, device=seq.device, dtype=seq.dtype
+                    )
+                    seq = seq * (keep >= self.dropout) / (1.0 - self.dropout)
                 pre = self.project(seq, k)
             m, b, steps, _ = pre.shape
             h = pre.new_zeros(m, b, self.hidden)
@@ -306,6 +313,9 @@ def train(
     labels = _padded([np.asarray(s.labels) for s in specs], 0).to(device)
     sizes = [len(s.middles) for s in specs]
     gens = [torch.Generator().manual_seed(int(s.seed) + 1) for s in specs]
+    masks = torch.Generator(device=device).manual_seed(
+        int(np.random.SeedSequence([int(s.seed) for s in specs]).generate_state(1)[0])
+    )  # dropout masks: the same for the same stack of models
     optimiser = torch.optim.Adam(stack.parameters(), lr=learning_rate)
     rows = torch.arange(len(specs), device=device)[:, None]
     losses: list[float] = []
@@ -324,7 +334,7 @@ def train(
             for k in range(todo):
                 pick = picks[k]
                 x = gather_inputs(features, middles[rows, pick], offsets, columns)
-                scores = stack(x)
+                scores = stack(x, generator=masks)
                 y = labels[rows, pick]
                 loss = nn.functional.cross_entropy(
                     scores.reshape(-1, scores.shape[-1]), y.reshape(-1), reduction="none"
