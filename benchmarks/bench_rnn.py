@@ -24,13 +24,7 @@ import torch
 
 from retarget_lib import experiments
 from retarget_lib.rnn import RNNConfig, RNNRetargeter
-from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, train, train_one_by_one
-
-
-def lstm_flops(models: int, iterations: int, batch: int, steps: int, inputs: int, hidden: int, layers: int) -> float:  # fmt: skip
-    """Floating-point operations of training: 3 x the forward products (forward + backward)."""
-    per_step = 4 * hidden * (inputs + hidden) + (layers - 1) * 4 * hidden * 2 * hidden
-    return 3.0 * 2 * per_step * steps * batch * iterations * models
+from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, step_flops, train, train_one_by_one
 
 
 def matmul_gflops(size: int = 2048, repeats: int = 5) -> float:
@@ -69,7 +63,9 @@ def training(models: int, hidden: int, layers: int, batch: int, iterations: int,
     t0 = time.perf_counter()
     train_one_by_one(loop, specs[:loop_models], feats, iterations=iterations, batch=batch)
     loop_s = (time.perf_counter() - t0) * models / loop_models
-    flops = lstm_flops(models, iterations, batch, steps, n_in, hidden, layers)
+    flops = (
+        3.0 * step_flops(n_in, hidden, layers) * steps * batch * iterations * models
+    )  # + backward
     print(
         f"  {models} models, {hidden} units x {layers}, batch {batch}, {iterations} iterations: "
         f"stacked {stacked_s:.2f} s ({flops / stacked_s / 1e9:.1f} GFLOP/s), "

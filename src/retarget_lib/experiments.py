@@ -47,6 +47,7 @@ from . import data, evaluate, protocol
 from .markers import BLENDSHAPES, input_features
 from .rig import Rig
 from .rnn import RNNConfig, fit_many
+from .rnn.batched import step_flops
 from .rnn.quantise import to_integers
 
 ENV_PROFILE = "RETARGET_PROFILE"
@@ -219,8 +220,8 @@ def training_flops(config: RNNConfig) -> float:
         total = 0.0
         for b in config.blendshapes:
             d = len(input_features(b, config.inputs))
-            step = 4 * h * (d + h) + (config.layers - 1) * 4 * h * 2 * h
-            total += 3 * 2 * step * config.steps * batch * iterations * sides
+            step = step_flops(d, h, config.layers)
+            total += 3 * step * config.steps * batch * iterations * sides
         return total
 
     first = stage(config.first_iterations, config.first_batch)
@@ -329,15 +330,8 @@ def cross_validate(
             to_integers(corpus.weights[test][:, chosen]).ravel(), minlength=101
         )
     every = max(1, cfg.first_iterations // 100)
-    curves = [
-        np.asarray(c)
-        for c, x in zip(models[0].losses, models[0].slots, strict=True)
-        if x[0].stage == 0
-    ]
-    sizes = [
-        len(x) for x, _ in zip(models[0].slots, models[0].losses, strict=True) if x[0].stage == 0
-    ]
-    mean_loss = np.average(np.stack(curves), axis=0, weights=sizes)
+    first = [(np.asarray(c), len(x)) for c, x in zip(models[0].losses, models[0].slots, strict=True) if x[0].stage == 0]  # fmt: skip
+    mean_loss = np.average(np.stack([c for c, _ in first]), axis=0, weights=[n for _, n in first])
     result = CVResult(
         config=cfg,
         profile=prof.name,

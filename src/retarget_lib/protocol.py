@@ -191,9 +191,9 @@ class Split:
     seed: int
 
 
-def _coverage(weights: np.ndarray, starts: np.ndarray, length: int, top: np.ndarray) -> np.ndarray:
-    """Per candidate window: mean over blendshapes of (window's peak weight / expression's peak)."""
-    peaks = np.stack([weights[s : s + length].max(axis=0) for s in starts])
+def _coverage(weights: np.ndarray, spans: list[tuple[int, int]], top: np.ndarray) -> np.ndarray:
+    """Per span ``(start, stop)``: mean over blendshapes of (its peak weight / the expression's peak)."""
+    peaks = np.stack([weights[a:b].max(axis=0) for a, b in spans])
     return (peaks / np.maximum(top, 1e-9)).mean(axis=1)
 
 
@@ -229,14 +229,12 @@ def split(corpus: Corpus, seed: int = 0, length_s: float = 20.0) -> Split:
         long_runs = [(a, b) for a, b in own if b - a >= length]
         if long_runs:
             starts = np.concatenate([np.arange(a, b - length + 1, step) for a, b in long_runs])
-            score = _coverage(corpus.weights, starts, length, top)
+            score = _coverage(corpus.weights, [(x, x + length) for x in starts], top)
             eligible = starts[score >= _EXTREME_SHARE * score.max()]
             s = int(rng.choice(eligible))
             tests[e] = TestSequence(e, ((s, s + length),))
             continue
-        score = np.array(
-            [(corpus.weights[a:b].max(axis=0) / np.maximum(top, 1e-9)).mean() for a, b in own]
-        )
+        score = _coverage(corpus.weights, own, top)
         order = sorted(range(len(own)), key=lambda i: (-score[i], own[i][0] - own[i][1]))
         segments, left = [], length
         for i in order:

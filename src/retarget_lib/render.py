@@ -740,6 +740,18 @@ def _figure_inputs(characters, size) -> tuple[list, tuple[int, int]]:
     return chars, _check_size(size)
 
 
+def _tiles(chars, wa, markers: np.ndarray, wb, wh, camera, background) -> list[tuple]:
+    """One row of Figure 1 per character: (method A, the markers, method B)."""
+    return [
+        (
+            render_character(c, wa, wh, camera=camera, background=background),
+            markers,
+            render_character(c, wb, wh, camera=camera, background=background),
+        )
+        for c in chars
+    ]
+
+
 def figure1(
     characters,
     weights_a: object,
@@ -776,15 +788,7 @@ def figure1(
         raise ValueError(f"labels must be two strings, got {labels!r}")
     wa = _weights(weights_a, clip=clip, frames=False)
     wb = _weights(weights_b, clip=clip, frames=False)
-    mk = render_markers(xyz, wh, bounds=bounds)
-    tiles = [
-        (
-            render_character(c, wa, wh, camera=camera, background=background),
-            mk,
-            render_character(c, wb, wh, camera=camera, background=background),
-        )
-        for c in chars
-    ]
+    tiles = _tiles(chars, wa, render_markers(xyz, wh, bounds=bounds), wb, wh, camera, background)
     layout = _Layout(len(chars), *wh, title=34 if title else 0)
     return _figure_frame(layout, tiles, [c.name for c in chars], tuple(labels), title)
 
@@ -821,15 +825,8 @@ def figure1_sequence(
     names = [c.name for c in chars]
     with _progress(len(pts), progress, "figure 1") as bar:
         for t in range(len(pts)):
-            mk = render_markers(pts[t], wh, bounds=bounds)
-            tiles = [
-                (
-                    render_character(c, wa[t], wh, camera=camera, background=background),
-                    mk,
-                    render_character(c, wb[t], wh, camera=camera, background=background),
-                )
-                for c in chars
-            ]
+            markers = render_markers(pts[t], wh, bounds=bounds)
+            tiles = _tiles(chars, wa[t], markers, wb[t], wh, camera, background)
             out[t] = _figure_frame(layout, tiles, names, tuple(labels), title)
             bar.update()
     return out

@@ -298,6 +298,25 @@ live_player = LivePlayer
 # ---------------------------------------------------------------- static player
 
 
+def _animation_page(
+    fig: Figure,
+    draw: Callable[[int], list],
+    n_frames: int,
+    fps_display: float,
+    default_mode: str,
+    colours: int,
+) -> HTML:
+    """Render ``draw(0 .. n_frames-1)`` on ``fig`` into a self-contained HTML player."""
+    draw(0)
+    animation = FuncAnimation(
+        fig, draw, frames=n_frames, interval=1000 / fps_display, blit=False, repeat=False
+    )
+    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
+    del animation
+    fig.clear()
+    return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
+
+
 def static_player(
     xyz: np.ndarray,
     names: Sequence[str] | None = None,
@@ -393,14 +412,7 @@ def static_player(
             text.set_text(_format(value))
         return []
 
-    draw(0)
-    animation = FuncAnimation(
-        fig, draw, frames=len(chosen), interval=1000 / fps_display, blit=False, repeat=False
-    )
-    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
-    del animation
-    fig.clear()
-    return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
+    return _animation_page(fig, draw, len(chosen), fps_display, default_mode, colours)
 
 
 def image_player(
@@ -441,14 +453,7 @@ def image_player(
             heading.set_text(f"{title}   (frame {int(chosen[i]) + 1} of {n_images})")
         return []
 
-    draw(0)
-    animation = FuncAnimation(
-        fig, draw, frames=len(chosen), interval=1000 / fps_display, blit=False, repeat=False
-    )
-    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
-    del animation
-    fig.clear()
-    return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
+    return _animation_page(fig, draw, len(chosen), fps_display, default_mode, colours)
 
 
 class LiveImagePlayer(widgets.VBox):

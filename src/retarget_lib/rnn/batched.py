@@ -24,6 +24,7 @@ gets the same starting weights whatever stack it is trained in.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -249,6 +250,11 @@ class _Exported(nn.Module):
         return self.linear(out[:, -1])
 
 
+def step_flops(inputs: int, hidden: int, layers: int = 1) -> int:
+    """Floating-point operations of one LSTM time step for one example (the matrix products only)."""
+    return 2 * (4 * hidden * (inputs + hidden) + (layers - 1) * 4 * hidden * 2 * hidden)
+
+
 def gather_inputs(
     features: torch.Tensor, middles: torch.Tensor, offsets: torch.Tensor, columns: torch.Tensor
 ) -> torch.Tensor:
@@ -284,6 +290,27 @@ def stack_inputs(specs: list[ModelSpec], zero_column: int) -> tuple[torch.Tensor
     return offsets, _padded([np.asarray(s.columns) for s in specs], zero_column)
 
 
+def _batches(
+    sizes: list[int], seeds: list[int], iterations: int, batch: int, device: torch.device
+) -> Iterator[torch.Tensor]:
+    """Each iteration's ``(M, B)`` example indices: model ``m`` draws from ``range(sizes[m])``.
+
+    Every model has its own generator (from its seed), drawn 50 iterations at
+    a time, so a model gets the same batches alone or in any stack.
+    """
+    gens = [torch.Generator().manual_seed(int(seed) + 1) for seed in seeds]
+    for start in range(0, iterations, 50):
+        todo = min(50, iterations - start)
+        picks = torch.stack(
+            [
+                torch.randint(n, (todo, batch), generator=g)
+                for n, g in zip(sizes, gens, strict=True)
+            ],
+            dim=1,
+        ).to(device)  # (todo, M, B)
+        yield from picks
+
+
 def train(
     stack: StackedLSTM,
     specs: list[ModelSpec],
@@ -312,39 +339,27 @@ def train(
     middles = _padded([np.asarray(s.middles) for s in specs], 0).to(device)
     labels = _padded([np.asarray(s.labels) for s in specs], 0).to(device)
     sizes = [len(s.middles) for s in specs]
-    gens = [torch.Generator().manual_seed(int(s.seed) + 1) for s in specs]
     masks = torch.Generator(device=device).manual_seed(
         int(np.random.SeedSequence([int(s.seed) for s in specs]).generate_state(1)[0])
     )  # dropout masks: the same for the same stack of models
     optimiser = torch.optim.Adam(stack.parameters(), lr=learning_rate)
     rows = torch.arange(len(specs), device=device)[:, None]
     losses: list[float] = []
-    chunk = 50  # iterations of batch indices drawn at once
     stack.train()
     with tqdm(total=iterations, desc=description, disable=_quiet(progress, iterations)) as bar:
-        for start in range(0, iterations, chunk):
-            todo = min(chunk, iterations - start)
-            picks = torch.stack(
-                [
-                    torch.randint(n, (todo, batch), generator=g)
-                    for n, g in zip(sizes, gens, strict=True)
-                ],
-                dim=1,
-            ).to(device)  # (todo, M, B)
-            for k in range(todo):
-                pick = picks[k]
-                x = gather_inputs(features, middles[rows, pick], offsets, columns)
-                scores = stack(x, generator=masks)
-                y = labels[rows, pick]
-                loss = nn.functional.cross_entropy(
-                    scores.reshape(-1, scores.shape[-1]), y.reshape(-1), reduction="none"
-                )
-                total = loss.reshape(len(specs), batch).mean(dim=1).sum()
-                optimiser.zero_grad(set_to_none=True)
-                total.backward()
-                optimiser.step()
-                losses.append(float(total.detach()) / len(specs))
-                bar.update()
+        for pick in _batches(sizes, [s.seed for s in specs], iterations, batch, device):
+            x = gather_inputs(features, middles[rows, pick], offsets, columns)
+            scores = stack(x, generator=masks)
+            y = labels[rows, pick]
+            loss = nn.functional.cross_entropy(
+                scores.reshape(-1, scores.shape[-1]), y.reshape(-1), reduction="none"
+            )
+            total = loss.reshape(len(specs), batch).mean(dim=1).sum()
+            optimiser.zero_grad(set_to_none=True)
+            total.backward()
+            optimiser.step()
+            losses.append(float(total.detach()) / len(specs))
+            bar.update()
     stack.eval()
     return losses
 
@@ -424,16 +439,12 @@ def train_one_by_one(
         offsets, columns = offsets.to(features.device), columns.to(features.device)
         middles = torch.from_numpy(np.asarray(spec.middles, dtype=np.int64)).to(features.device)
         labels = torch.from_numpy(np.asarray(spec.labels, dtype=np.int64)).to(features.device)
-        gen = torch.Generator().manual_seed(int(spec.seed) + 1)
         optimiser = torch.optim.Adam(model.parameters(), lr=learning_rate)
         model.train()
-        for start in range(0, iterations, 50):
-            todo = min(50, iterations - start)
-            picks = torch.randint(len(middles), (todo, batch), generator=gen).to(features.device)
-            for k in range(todo):
-                x = gather_inputs(features, middles[picks[k]][None], offsets, columns)[0]
-                loss = nn.functional.cross_entropy(model(x), labels[picks[k]])
-                optimiser.zero_grad(set_to_none=True)
-                loss.backward()
-                optimiser.step()
+        for pick in _batches([len(middles)], [spec.seed], iterations, batch, features.device):
+            x = gather_inputs(features, middles[pick], offsets, columns)[0]
+            loss = nn.functional.cross_entropy(model(x), labels[pick[0]])
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
         model.eval()
