@@ -266,6 +266,40 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
         experiments.profile("huge")
 
 
+def test_untrained_blendshapes_take_their_solved_weights_in_the_cost(monkeypatch, tmp_path):
+    from retarget_lib import evaluate, experiments
+
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    run = _run_data()
+    seen = []
+
+    def zeros(self, frames, middles, device=None):
+        seen.append(np.asarray(middles))
+        return np.zeros((len(middles), len(BLENDSHAPES)))
+
+    monkeypatch.setattr(RNNRetargeter, "predict_windows", zeros)
+    cfg = experiments.thesis_config(blendshapes=("smile",), hidden=100, first_iterations=300)
+    result = experiments.cross_validate(cfg, run_data=run, profile_name="book", use_cache=False)
+    smile = BLENDSHAPES.index("smile")
+    for fold, mids in zip(result.folds, seen, strict=True):
+        expected = run.corpus.weights[mids].copy()
+        expected[:, smile] = 0.0  # only the trained blendshape's (zero) prediction counts
+        cost = evaluate.cost(expected, run.corpus.frames[mids], run.rig)
+        assert fold == pytest.approx(cost)
+
+
+def test_the_cache_key_covers_every_runner_source():
+    from pathlib import Path
+
+    from retarget_lib import experiments
+
+    root = Path(experiments.__file__).parent
+    assert all((root / name).exists() for name in experiments.RUNNER_SOURCES)
+    assert "rnn" in experiments.RUNNER_SOURCES  # the models themselves
+    assert experiments.profile("paper").ablation_blendshapes == BLENDSHAPES
+    assert set(experiments.profile("book").ablation_blendshapes) < set(BLENDSHAPES)
+
+
 def test_training_flops_match_the_thesis_figure():
     from retarget_lib import experiments, thesis
 

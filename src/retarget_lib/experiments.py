@@ -11,6 +11,13 @@ environment variable ``RETARGET_PROFILE``:
   400 to 800 hidden units, 10 000 to 100 000 iterations): hours to days on a
   CPU, meant for a GPU (``device="cuda"``).
 
+The ablations of sections 5.3.4 to 5.3.8 run grids of up to 20 BLSTM
+configurations; in the ``book`` profile they train four of the 14
+blendshapes (:data:`ABLATION_SUBSET`, one per kind of input) and score the
+others at their solved weights. Each trained model is the same as in a run
+of all 14 (its seed depends on its own blendshape only), so this measures
+the same networks at about a third of the cost.
+
 **The runner.** :func:`cross_validate` takes an :class:`~retarget_lib.rnn.RNNConfig`
 and returns the cost of each of five folds and their total, the layout of
 Tables 7 to 16. The data are fixed by the protocol (:mod:`retarget_lib.protocol`):
@@ -24,7 +31,7 @@ together in one stack.
 **The cache.** A result is stored as JSON under a key made of the
 configuration, the profile's sizes, the seeds, a fingerprint of the data
 (the cleaned frames, the targets and the labels) and a fingerprint of the
-library's source code, in ``RETARGET_CACHE`` (default
+source code the result depends on (:data:`RUNNER_SOURCES`), in ``RETARGET_CACHE`` (default
 ``~/.cache/retarget_lib/experiments``). Chapters that run the same
 configuration share the result; a change of configuration, data or code
 gives a new key, so a stale result is never read.
@@ -66,6 +73,9 @@ class Profile:
         hidden: factor on hidden units.
         first_iterations, second_iterations: factors on each stage's iterations.
         batch: factor on both batch sizes.
+        ablation_blendshapes: the blendshapes that the ablations of sections
+            5.3.4 to 5.3.8 train (their grids are too large to train all 14
+            in a chapter's time budget; ``paper`` trains all of them).
     """
 
     name: str
@@ -74,6 +84,7 @@ class Profile:
     first_iterations: float
     second_iterations: float
     batch: float
+    ablation_blendshapes: tuple[str, ...] = BLENDSHAPES
 
     def scale(self, config: RNNConfig) -> RNNConfig:
         """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
@@ -91,8 +102,13 @@ class Profile:
         )
 
 
+ABLATION_SUBSET = ("smile", "mouth_open", "left_eye_closed", "left_brow_up")
+"""Four blendshapes, one for each kind of input of Table 2: a whole-face
+expression (all 53 markers), the mouth, the eyes and the brows."""
+
 PROFILES: dict[str, Profile] = {
-    "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5),
+    "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5,
+                    ablation_blendshapes=ABLATION_SUBSET),
     "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0),
 }  # fmt: skip
 """The two profiles. ``book``: 400 hidden units become 32, 10 000 iterations 300, batch 200 100."""
@@ -117,6 +133,11 @@ def thesis_config(**changes: object) -> RNNConfig:
 @dataclass(frozen=True)
 class CVResult:
     """The result of one cross-validation run.
+
+    When the configuration trains only some blendshapes (``config.blendshapes``),
+    the others take their solved weights in the cost, so that the cost
+    measures the errors of the trained ones alone (the floor, ``solved``, is
+    the same either way).
 
     Attributes:
         config: the configuration that was trained (at the profile's sizes).
@@ -172,12 +193,13 @@ class RunData:
 
     @classmethod
     def of(cls, corpus: protocol.Corpus, rig: Rig) -> RunData:
-        """Wrap a corpus and rig, fingerprinting the frames, targets, labels and rig."""
+        """Wrap a corpus and rig, fingerprinting the frames, targets, labels, dialogs and rig."""
         digest = hashlib.sha256()
         for arr in (
             corpus.frames,
             corpus.weights,
             corpus.labels.astype("U10"),
+            corpus.dialog,
             rig.neutral,
             rig.deltas,
         ):
@@ -193,14 +215,25 @@ def book_data() -> RunData:
     return RunData.of(protocol.Corpus.from_session(session, rig), rig)
 
 
+RUNNER_SOURCES = ("experiments.py", "protocol.py", "evaluate.py", "rig.py", "markers.py", "rnn")
+"""The sources a result depends on once its data are fixed (the data have their own fingerprint).
+
+Reading, cleaning and solving the session are covered by the data
+fingerprint (:class:`RunData`); the book's tables, plots, renderer and the
+RBFN do not touch an RNN result, so editing them keeps the cache.
+"""
+
+
 @cache
 def code_fingerprint() -> str:
-    """A hash of the library's source files: any code change gives new cache keys."""
+    """A hash of :data:`RUNNER_SOURCES`: a change to any of them gives new cache keys."""
     digest = hashlib.sha256()
     root = Path(__file__).parent
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
+    for name in RUNNER_SOURCES:
+        source = root / name
+        for path in sorted(source.rglob("*.py")) if source.is_dir() else [source]:
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
@@ -320,9 +353,11 @@ def cross_validate(
     counts = np.zeros(101, dtype=np.int64)
     target_counts = np.zeros(101, dtype=np.int64)
     chosen = [BLENDSHAPES.index(b) for b in cfg.blendshapes]
+    others = [i for i in range(len(BLENDSHAPES)) if i not in chosen]
     for model, part in zip(models, parts, strict=True):
         test = middles[part]
         predicted = model.predict_windows(corpus.frames, test, device=device)
+        predicted[:, others] = corpus.weights[test][:, others]  # see CVResult
         folds.append(evaluate.cost(predicted, corpus.frames[test], book.rig))
         solved.append(evaluate.cost(corpus.weights[test], corpus.frames[test], book.rig))
         counts += np.bincount(to_integers(predicted[:, chosen]).ravel(), minlength=101)

@@ -175,8 +175,10 @@ class RNNRetargeter:
         if not self.stacks:
             raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
         dev = self._on(device)
-        feats = _features(frames, self.mean, self.scale, dev)
-        mids = _check_middles(middles, len(frames), self.config.margins)
+        rows, (mids,) = _read_rows(
+            [_check_middles(middles, len(frames), self.config.margins)], self.config.margins
+        )
+        feats = _features(frames[rows], self.mean, self.scale, dev)
         cfg = self.config
         n = len(mids)
         first = np.zeros((len(BLENDSHAPES), n), dtype=np.int64)
@@ -217,8 +219,10 @@ class RNNRetargeter:
         if not self.stacks:
             raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
         b = BLENDSHAPES.index(blendshape)
-        feats = _features(frames, self.mean, self.scale, self._on(None))
-        mids = _check_middles(middles, len(frames), self.config.margins)
+        rows, (mids,) = _read_rows(
+            [_check_middles(middles, len(frames), self.config.margins)], self.config.margins
+        )
+        feats = _features(frames[rows], self.mean, self.scale, self._on(None))
         out = {}
         for stack, slots in self._stage(0):
             wanted = [i for i, s in enumerate(slots) if s.blendshape == b]
@@ -352,6 +356,21 @@ def _features(
     return torch.from_numpy(out).to(device)
 
 
+def _read_rows(
+    middles: list[np.ndarray], margins: tuple[int, int]
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The frames that the windows around ``middles`` read, and each middle's place among them.
+
+    Features are computed for these frames only, not for a whole corpus. A
+    window's frames are consecutive, so they stay consecutive among the rows
+    and the models' offsets apply unchanged to the new positions.
+    """
+    before, after = margins
+    span = np.arange(-before, after + 1)
+    rows = np.unique(np.concatenate([(m[:, None] + span).ravel() for m in middles]))
+    return rows, [np.searchsorted(rows, m) for m in middles]
+
+
 def _check_middles(middles: np.ndarray, n_frames: int, margins: tuple[int, int]) -> np.ndarray:
     mids = np.asarray(middles, dtype=np.int64)
     if mids.ndim != 1:
@@ -403,18 +422,21 @@ def fit_many(
         raise ValueError(f"weights must be ({len(frames)}, {len(BLENDSHAPES)}), got {w.shape}")
     flat = np.asarray(frames, dtype=np.float64).reshape(len(frames), -1)
     mean, scale = flat.mean(axis=0), flat.std(axis=0)
+    if not np.isfinite(mean).all():
+        raise ValueError("frames has missing or infinite values; clean them first")
     scale[scale == 0] = 1.0
-    feats = _features(frames, mean, scale, dev)
     folds = [_check_middles(m, len(frames), cfg.margins) for m in train_middles]
     if any(len(m) == 0 for m in folds):
         raise ValueError("fit: every training set needs at least one middle frame")
+    rows, local = _read_rows(folds, cfg.margins)
+    feats = _features(frames[rows], mean, scale, dev)
     chosen = [BLENDSHAPES.index(b) for b in cfg.blendshapes]
     sizes = n_second(cfg.scheme)
     models: list[tuple[int, _Slot, batched.ModelSpec]] = []
     untrained: list[list[tuple[str, int]]] = [[] for _ in folds]
-    for f, mids in enumerate(folds):
+    for f, (absolute, mids) in enumerate(zip(folds, local, strict=True)):
         for b in chosen:
-            first, second = split_weights(w[mids, b], cfg.scheme)
+            first, second = split_weights(w[absolute, b], cfg.scheme)
             cols = input_features(BLENDSHAPES[b], cfg.inputs)
             for s, side in enumerate(cfg.sides):
                 offs = cfg.offsets(side)
