@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -166,6 +168,17 @@ def test_fit_many_equals_separate_fits_and_is_deterministic():
     np.testing.assert_array_equal(a, b)
 
 
+def test_a_blendshape_trains_the_same_model_with_or_without_the_others():
+    frames, weights = _sequence()
+    both = RNNConfig(direction="blstm", blendshapes=("smile", "mouth_open"), **SMALL)
+    alone = RNNConfig(direction="blstm", blendshapes=("smile",), **SMALL)
+    train, q = np.arange(10, 1400), np.arange(20, 1450, 7)
+    a = RNNRetargeter(both).fit(frames, weights, train, progress=False).predict_windows(frames, q)
+    b = RNNRetargeter(alone).fit(frames, weights, train, progress=False).predict_windows(frames, q)
+    smile = BLENDSHAPES.index("smile")
+    np.testing.assert_array_equal(a[:, smile], b[:, smile])
+
+
 def test_save_and_load_round_trip_safely(tmp_path):
     frames, weights = _sequence()
     cfg = RNNConfig(direction="blstm", blendshapes=("smile", "mouth_open"), **SMALL)
@@ -264,6 +277,10 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("*.json"))) == 2
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         experiments.profile("huge")
+    with pytest.raises(ValueError, match="window=9 frames is too short for 6 time steps"):
+        experiments.cross_validate(replace(cfg, steps=6), run_data=run, window=9, scale=False)
+    longer = experiments.cross_validate(cfg, run_data=run, profile_name="book", window=21)
+    assert not longer.cached and longer.column() != first.column()  # other windows
 
 
 def test_untrained_blendshapes_take_their_solved_weights_in_the_cost(monkeypatch, tmp_path):

@@ -281,7 +281,9 @@ def cache_dir() -> Path:
     )
 
 
-def _key(config: RNNConfig, prof: Profile, seed: int, stratified: bool, fingerprint: str) -> str:
+def _key(
+    config: RNNConfig, prof: Profile, seed: int, stratified: bool, window: int, fingerprint: str
+) -> str:
     blob = json.dumps(
         {
             "format": _RESULT_FORMAT,
@@ -289,6 +291,7 @@ def _key(config: RNNConfig, prof: Profile, seed: int, stratified: bool, fingerpr
             "profile": asdict(prof),
             "seed": seed,
             "stratified": stratified,
+            "window": window,
             "data": fingerprint,
             "code": code_fingerprint(),
         },
@@ -308,6 +311,7 @@ def cross_validate(
     run_data: RunData | None = None,
     device: str | None = None,
     progress: bool | None = None,
+    window: int | None = None,
 ) -> CVResult:
     """Five-fold cross-validation of ``config`` on the book's session (see the module docstring).
 
@@ -322,19 +326,28 @@ def cross_validate(
         device: ``"cpu"`` (default) or ``"cuda"``.
         progress: progress bars (default: in the ``paper`` profile, whose runs
             take hours; ``book`` runs take seconds and stay quiet).
+        window: frames per training window (default :func:`window_steps`);
+            a longer window draws other windows, which lets runs with
+            different time steps share one training set.
     """
     prof = profile(profile_name)
     progress = prof.name == "paper" if progress is None else progress
     cfg = prof.scale(config) if scale else config
+    frames_per_window = window_steps(cfg) if window is None else window
+    if frames_per_window < 2 * cfg.steps - 1:
+        raise ValueError(
+            f"cross_validate: window={window} frames is too short for {cfg.steps} time steps "
+            f"on both sides (at least {2 * cfg.steps - 1})"
+        )
     book = run_data or book_data()
-    key = _key(cfg, prof, seed, stratified, book.fingerprint)
+    key = _key(cfg, prof, seed, stratified, frames_per_window, book.fingerprint)
     path = cache_dir() / f"{key}.json"
     if use_cache and path.is_file():
         return _from_json(json.loads(path.read_text()), cfg)
     corpus = book.corpus
     split = protocol.split(corpus, seed=0)
     windows = protocol.rnn_windows(
-        corpus, split, prof.windows_per_expression, steps=window_steps(cfg), seed=seed
+        corpus, split, prof.windows_per_expression, steps=frames_per_window, seed=seed
     )
     parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
     middles = windows.middle
