@@ -50,3 +50,17 @@ def test_fold_table_has_the_thesis_layout():
     assert lines[-1] == "| Total | 15 | 10 |"
     with pytest.raises(ValueError, match="6 values"):
         fold_table({"a": [1, 2, 3]})
+
+
+def test_paired_table_puts_our_comparison_beside_the_thesis():
+    from retarget_lib.report import paired_table
+
+    base = [10.0, 12.0, 11.0, 13.0, 9.0, 55.0]
+    better = [9.0, 11.0, 10.5, 12.0, 8.0, 50.5]
+    md = paired_table({"new vs base": (better, base)}, {"new vs base": (base, better)}).data
+    row = md.splitlines()[2].split(" | ")
+    assert row[0] == "| new vs base" and float(row[1]) == -8.2  # -4.5 / 11 of the mean fold
+    assert row[3] == "5" and row[6].startswith("0")  # folds better: ours all, thesis's none
+    assert float(row[2]) < -2.8 < 2.8 < float(row[5])
+    with pytest.raises(ValueError, match="thesis rows"):
+        paired_table({"a": (base, base)}, {"b": (base, base)})

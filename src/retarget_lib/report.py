@@ -7,6 +7,8 @@ from collections.abc import Callable, Mapping, Sequence
 
 from IPython.display import Markdown
 
+from .evaluate import paired_difference
+
 
 def _cell(value: object, digits: int) -> str:
     if isinstance(value, bool) or value is None:
@@ -76,3 +78,38 @@ def fold_table(
     rows = [[f"Fold {k + 1}", *(float(columns[n][k]) for n in names)] for k in range(5)]
     rows.append(["Total", *(float(columns[n][5]) for n in names)])
     return markdown_table([corner, *names], rows, digits=digits)
+
+
+Folds = Sequence[float]
+
+
+def paired_table(
+    ours: Mapping[str, tuple[Folds, Folds]],
+    thesis: Mapping[str, tuple[Folds, Folds]] | None = None,
+    corner: str = "setting vs base",
+) -> Markdown:
+    """Each comparison's change of the mean fold cost (%), paired t and folds better, side by side.
+
+    ``ours`` (and ``thesis``, with the same keys, when given) maps a row name
+    to ``(setting, base)`` fold costs; only the first five values of each are
+    used, so table columns with their total can be passed as they are. See
+    :func:`retarget_lib.evaluate.paired_difference`.
+    """
+
+    def cells(pair: tuple[Folds, Folds]) -> list[object]:
+        a, b = (list(map(float, x))[:5] for x in pair)
+        d = paired_difference(a, b)
+        return [100 * d.mean / (sum(b) / len(b)), d.t, d.wins]
+
+    if thesis is not None and set(thesis) != set(ours):
+        raise ValueError(
+            f"paired_table: thesis rows {sorted(thesis)} differ from ours {sorted(ours)}"
+        )
+    header = [corner, "this book: change (%)", "paired t", "folds better"]
+    if thesis is not None:
+        header += ["thesis: change (%)", "paired t", "folds better"]
+    rows = [
+        [name, *cells(pair), *(cells(thesis[name]) if thesis is not None else [])]
+        for name, pair in ours.items()
+    ]
+    return markdown_table(header, rows, digits=1)
