@@ -17,7 +17,12 @@ parts:
       - file: book/rnn_multiple
       - file: book/rnn_hidden
       - file: book/rnn_inputs
+      - file: book/rnn_steps
+      - file: book/rnn_windows
       - file: book/rnn_dropout
+      - file: book/rnn_batch
+      - file: book/rnn_iterations
+      - file: book/rnn_cells
   - caption: "Back matter"
     chapters:
       - file: book/bibliography

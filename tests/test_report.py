@@ -64,3 +64,20 @@ def test_paired_table_puts_our_comparison_beside_the_thesis():
     assert float(row[2]) < -2.8 < 2.8 < float(row[5])
     with pytest.raises(ValueError, match="thesis rows"):
         paired_table({"a": (base, base)}, {"b": (base, base)})
+
+
+def test_paper_hours_scale_the_measured_rate_to_the_thesis_sizes():
+    from dataclasses import replace
+
+    from retarget_lib import experiments
+    from retarget_lib.report import achieved_rate, paper_hours
+
+    thesis_cfg = experiments.thesis_config(blendshapes=("smile",))
+    small = experiments.profile("book").scale(thesis_cfg)
+    flops = experiments.training_flops(small)
+    result = experiments.CVResult(small, "book", (), (), (), (), 1000, train_s=2.0, predict_s=0.0)
+    assert achieved_rate(result) == pytest.approx(5 * flops / 2.0)
+    full = experiments.training_flops(replace(thesis_cfg, blendshapes=experiments.BLENDSHAPES))
+    assert paper_hours(thesis_cfg, result) == pytest.approx(5 * full / (5 * flops / 2.0) / 3600)
+    with pytest.raises(ValueError, match="no training time"):
+        achieved_rate(replace(result, train_s=0.0))

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from IPython.display import Markdown
 
 from .evaluate import paired_difference
+from .markers import BLENDSHAPES
+
+if TYPE_CHECKING:
+    from .experiments import CVResult
+    from .rnn import RNNConfig
 
 
 def _cell(value: object, digits: int) -> str:
@@ -113,3 +120,28 @@ def paired_table(
         for name, pair in ours.items()
     ]
     return markdown_table(header, rows, digits=1)
+
+
+def achieved_rate(result: CVResult) -> float:
+    """Floating-point operations per second of the matrix products in ``result``'s training."""
+    from .experiments import FOLDS, training_flops  # torch: loaded only when asked for
+
+    if result.train_s <= 0:
+        raise ValueError("achieved_rate: the result has no training time (train_s <= 0)")
+    return FOLDS * training_flops(result.config) / result.train_s
+
+
+def paper_hours(config: RNNConfig, result: CVResult) -> float:
+    """Hours this machine would need for ``config`` in the ``paper`` profile, from ``result``'s speed.
+
+    ``config`` is the experiment at the thesis's sizes; the estimate trains
+    all 14 blendshapes in five folds at the rate :func:`achieved_rate` that
+    ``result``, a run of the same experiment at a smaller profile, achieved
+    (counting the matrix products, :func:`retarget_lib.experiments.training_flops`).
+    Small models waste more of their time outside the products than large
+    ones, so this errs on the slow side.
+    """
+    from .experiments import FOLDS, training_flops
+
+    full = replace(config, blendshapes=BLENDSHAPES)
+    return FOLDS * training_flops(full) / achieved_rate(result) / 3600
