@@ -151,6 +151,19 @@ def test_rnn_windows_stay_inside_one_training_run_of_one_expression():
         protocol.rnn_windows(c, s, 5000)
 
 
+def test_window_starts_are_the_pool_rnn_windows_draws_from():
+    c = _corpus(LONG)
+    s = protocol.split(c)
+    pool = protocol.window_starts(c, s, 21)
+    runs = c.runs(s.train)
+    for e in EXPRESSIONS:
+        lengths = [b - a for a, b, x in runs if x == e]
+        assert len(pool[e]) == sum(max(0, n - 20) for n in lengths)
+    w = protocol.rnn_windows(c, s, 100, steps=21, seed=1)
+    for e in EXPRESSIONS:
+        assert set(w.start[w.expression == e].tolist()) <= set(pool[e].tolist())
+
+
 @pytest.mark.parametrize("stratified", [False, True])
 def test_folds_partition_the_items(stratified):
     labels = np.repeat(np.array(EXPRESSIONS), [103, 98, 120, 101, 99])

@@ -14,6 +14,7 @@ from retarget_lib.rnn.batched import (
     ModelSpec,
     StackedLSTM,
     gather_inputs,
+    parameter_count,
     probabilities,
     stack_inputs,
     train,
@@ -353,3 +354,10 @@ def test_dropout_training_repeats_exactly_for_a_seed():
     b = run()
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_parameter_count_matches_a_stacked_model():
+    for layers in (1, 3):
+        stack = StackedLSTM([24], [11], 7, layers=layers, seeds=[0])
+        assert sum(p.numel() for p in stack.parameters()) == parameter_count(24, 7, layers, 11)
+    assert parameter_count(24, 400) == 4 * 400 * (24 + 400 + 1)  # one cell, no output layer

@@ -319,6 +319,18 @@ class Windows:
         return self.start + self.steps // 2
 
 
+def window_starts(corpus: Corpus, split: Split, steps: int) -> dict[str, np.ndarray]:
+    """Per expression, the first frames of every ``steps``-frame window :func:`rnn_windows` may draw."""
+    runs = corpus.runs(split.train)
+    return {
+        e: np.concatenate(
+            [np.arange(a, b - steps + 1) for a, b, x in runs if x == e and b - a >= steps]
+            or [np.zeros(0, dtype=np.intp)]
+        )
+        for e in EXPRESSIONS
+    }
+
+
 def rnn_windows(
     corpus: Corpus,
     split: Split,
@@ -342,13 +354,10 @@ def rnn_windows(
     if per_expression < 1:
         raise ValueError(f"rnn_windows: per_expression must be at least 1, got {per_expression}")
     rng = np.random.default_rng(seed)
-    runs = corpus.runs(split.train)
+    pool = window_starts(corpus, split, steps)
     starts, labels = [], []
     for e in EXPRESSIONS:
-        candidates = np.concatenate(
-            [np.arange(a, b - steps + 1) for a, b, x in runs if x == e and b - a >= steps]
-            or [np.zeros(0, dtype=np.intp)]
-        )
+        candidates = pool[e]
         if len(candidates) < per_expression:
             raise ValueError(
                 f"rnn_windows: expression {e!r} has {len(candidates)} distinct {steps}-frame windows "

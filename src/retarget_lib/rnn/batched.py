@@ -250,6 +250,17 @@ class _Exported(nn.Module):
         return self.linear(out[:, -1])
 
 
+def parameter_count(inputs: int, hidden: int, layers: int = 1, classes: int = 0) -> int:
+    """Weights of one classifier: ``layers`` cells of ``hidden`` units on ``inputs``, then ``classes`` outputs.
+
+    A cell has ``4 H (D + H + 1)`` weights (four gates, one bias each, as in
+    TensorFlow's basic cell); the cells after the first read the previous
+    cell's ``H`` outputs; the output layer has ``(H + 1) C``.
+    """
+    cells = 4 * hidden * (inputs + hidden + 1) + (layers - 1) * 4 * hidden * (2 * hidden + 1)
+    return cells + (hidden + 1) * classes
+
+
 def step_flops(inputs: int, hidden: int, layers: int = 1) -> int:
     """Floating-point operations of one LSTM time step for one example (the matrix products only)."""
     return 2 * (4 * hidden * (inputs + hidden) + (layers - 1) * 4 * hidden * 2 * hidden)

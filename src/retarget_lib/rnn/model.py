@@ -174,11 +174,7 @@ class RNNRetargeter:
         """Weights ``(n, 14)`` of the frames ``middles`` of ``frames`` ``(T, 53, 3)``."""
         if not self.stacks:
             raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
-        dev = self._on(device)
-        rows, (mids,) = _read_rows(
-            [_check_middles(middles, len(frames), self.config.margins)], self.config.margins
-        )
-        feats = _features(frames[rows], self.mean, self.scale, dev)
+        feats, mids = self._window_features(frames, middles, self._on(device))
         cfg = self.config
         n = len(mids)
         first = np.zeros((len(BLENDSHAPES), n), dtype=np.int64)
@@ -219,10 +215,7 @@ class RNNRetargeter:
         if not self.stacks:
             raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
         b = BLENDSHAPES.index(blendshape)
-        rows, (mids,) = _read_rows(
-            [_check_middles(middles, len(frames), self.config.margins)], self.config.margins
-        )
-        feats = _features(frames[rows], self.mean, self.scale, self._on(None))
+        feats, mids = self._window_features(frames, middles, self._on(None))
         out = {}
         for stack, slots in self._stage(0):
             wanted = [i for i, s in enumerate(slots) if s.blendshape == b]
@@ -248,6 +241,14 @@ class RNNRetargeter:
         if len(mids):
             out[mids] = self.predict_windows(frames, mids, device=device)
         return out
+
+    def _window_features(
+        self, frames: np.ndarray, middles: np.ndarray, device: torch.device
+    ) -> tuple[torch.Tensor, np.ndarray]:
+        """Features of the frames the windows around ``middles`` read, and the middles among them."""
+        margins = self.config.margins
+        rows, (mids,) = _read_rows([_check_middles(middles, len(frames), margins)], margins)
+        return _features(frames[rows], self.mean, self.scale, device), mids
 
     def _on(self, device: str | None) -> torch.device:
         """The device to predict on (default: where the models are); moves them there."""
