@@ -90,3 +90,6 @@ def test_paired_difference_of_fold_costs():
     assert d.t == pytest.approx(diffs.mean() / (diffs.std(ddof=1) / np.sqrt(5)))
     with pytest.raises(ValueError, match="equal-length"):
         evaluate.paired_difference([1.0, 2.0], [1.0])
+    same = evaluate.paired_difference([3.0, 4.0, 5.0], [3.0, 4.0, 5.0])
+    assert same.t == 0.0 and same.mean == 0.0 and same.wins == 0  # a setting against itself
+    assert evaluate.paired_difference([1.0, 2.0], [2.0, 3.0]).t == -np.inf

@@ -180,5 +180,8 @@ def paired_difference(a: Sequence[float], b: Sequence[float]) -> PairedDifferenc
         )
     d = x - y
     sd = d.std(ddof=1)
-    t = float("inf") * np.sign(d.mean()) if sd == 0 else d.mean() / (sd / np.sqrt(len(d)))
+    if sd == 0:  # every fold differs by the same amount: no spread to divide by
+        t = 0.0 if d.mean() == 0 else float(np.copysign(np.inf, d.mean()))
+    else:
+        t = d.mean() / (sd / np.sqrt(len(d)))
     return PairedDifference(float(d.mean()), float(t), int((d < 0).sum()), len(d))
