@@ -361,3 +361,23 @@ def test_parameter_count_matches_a_stacked_model():
         stack = StackedLSTM([24], [11], 7, layers=layers, seeds=[0])
         assert sum(p.numel() for p in stack.parameters()) == parameter_count(24, 7, layers, 11)
     assert parameter_count(24, 400) == 4 * 400 * (24 + 400 + 1)  # one cell, no output layer
+
+
+def test_final_retargeter_trains_on_every_window_and_is_cached(tmp_path, monkeypatch):
+    from retarget_lib import experiments
+
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    run = _run_data()
+    cfg = experiments.thesis_config(blendshapes=("smile",), hidden=100, direction="blstm")
+    first = experiments.final_retargeter(cfg, run_data=run, profile_name="book")
+    assert not first.cached and first.windows == 1000 and first.train_s > 0
+    assert first.retargeter.config == experiments.profile("book").scale(cfg)
+    again = experiments.final_retargeter(cfg, run_data=run, profile_name="book")
+    assert again.cached and again.train_s == first.train_s
+    frames = run.corpus.frames[:300]
+    np.testing.assert_array_equal(
+        again.retargeter.predict(frames), first.retargeter.predict(frames)
+    )
+    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".json", ".pt"]  # no partial files left
+    with pytest.raises(ValueError, match="final_retargeter: window=5 frames is too short"):
+        experiments.final_retargeter(replace(cfg, steps=6), run_data=run, window=5, scale=False)

@@ -28,6 +28,10 @@ the fold's cost is the thesis's cost (:func:`retarget_lib.evaluate.cost`) of
 the predicted weights of its windows' middle frames. All five folds train
 together in one stack.
 
+**The final model.** :func:`final_retargeter` trains one retargeter on all
+of those windows, no fold held out, as the thesis trained its best setup
+before testing it on the held-out sequences; it is cached like a result.
+
 **The cache.** A result is stored as JSON under a key made of the
 configuration, the profile's sizes, the seeds, a fingerprint of the data
 (the cleaned frames, the targets and the labels) and a fingerprint of the
@@ -53,7 +57,7 @@ import numpy as np
 from . import data, evaluate, protocol
 from .markers import BLENDSHAPES, input_features
 from .rig import Rig
-from .rnn import RNNConfig, fit_many
+from .rnn import RNNConfig, RNNRetargeter, fit_many
 from .rnn.batched import step_flops
 from .rnn.quantise import to_integers
 
@@ -282,11 +286,18 @@ def cache_dir() -> Path:
 
 
 def _key(
-    config: RNNConfig, prof: Profile, seed: int, stratified: bool, window: int, fingerprint: str
+    config: RNNConfig,
+    prof: Profile,
+    seed: int,
+    stratified: bool,
+    window: int,
+    fingerprint: str,
+    kind: str = "cross-validation",
 ) -> str:
     blob = json.dumps(
         {
             "format": _RESULT_FORMAT,
+            "kind": kind,
             "config": asdict(config),
             "profile": asdict(prof),
             "seed": seed,
@@ -298,6 +309,21 @@ def _key(
         sort_keys=True,
     )
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def _sizes(
+    config: RNNConfig, profile_name: str | None, scale: bool, window: int | None, caller: str
+) -> tuple[Profile, RNNConfig, int]:
+    """The profile, the configuration at its sizes, and the frames per training window."""
+    prof = profile(profile_name)
+    cfg = prof.scale(config) if scale else config
+    frames_per_window = window_steps(cfg) if window is None else window
+    if frames_per_window < 2 * cfg.steps - 1:
+        raise ValueError(
+            f"{caller}: window={window} frames is too short for {cfg.steps} time steps "
+            f"on both sides (at least {2 * cfg.steps - 1})"
+        )
+    return prof, cfg, frames_per_window
 
 
 def cross_validate(
@@ -330,15 +356,8 @@ def cross_validate(
             a longer window draws other windows, which lets runs with
             different time steps share one training set.
     """
-    prof = profile(profile_name)
+    prof, cfg, frames_per_window = _sizes(config, profile_name, scale, window, "cross_validate")
     progress = prof.name == "paper" if progress is None else progress
-    cfg = prof.scale(config) if scale else config
-    frames_per_window = window_steps(cfg) if window is None else window
-    if frames_per_window < 2 * cfg.steps - 1:
-        raise ValueError(
-            f"cross_validate: window={window} frames is too short for {cfg.steps} time steps "
-            f"on both sides (at least {2 * cfg.steps - 1})"
-        )
     book = run_data or book_data()
     key = _key(cfg, prof, seed, stratified, frames_per_window, book.fingerprint)
     path = cache_dir() / f"{key}.json"
@@ -402,6 +421,10 @@ def _write_json(path: Path, result: CVResult) -> None:
     record = asdict(result)
     record["config"] = asdict(result.config)
     record.pop("cached")
+    _atomic_json(path, record)
+
+
+def _atomic_json(path: Path, record: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as f:
         json.dump(record, f)
@@ -423,3 +446,72 @@ def _from_json(record: dict, config: RNNConfig) -> CVResult:
         loss_every=record["loss_every"],
         cached=True,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class FinalModel:
+    """A retargeter trained on all of a profile's training windows, no fold held out.
+
+    Attributes:
+        retargeter: the trained :class:`~retarget_lib.rnn.RNNRetargeter`.
+        profile: the profile's name.
+        windows: training windows per expression.
+        train_s: seconds its training took (when it was trained, also if read from the cache).
+        cached: whether it was read from the cache.
+    """
+
+    retargeter: RNNRetargeter
+    profile: str
+    windows: int
+    train_s: float
+    cached: bool = False
+
+
+def final_retargeter(
+    config: RNNConfig,
+    *,
+    profile_name: str | None = None,
+    scale: bool = True,
+    seed: int = 0,
+    use_cache: bool = True,
+    run_data: RunData | None = None,
+    device: str | None = None,
+    progress: bool | None = None,
+    window: int | None = None,
+) -> FinalModel:
+    """Train ``config`` on every training window of the profile, as the thesis trained its final RNN.
+
+    The windows are those :func:`cross_validate` splits into folds (same
+    ``seed``, same held-out test sequences); here all of them train one
+    retargeter, for use on the test sequences. The trained retargeter is kept
+    in the cache (:meth:`~retarget_lib.rnn.RNNRetargeter.save`, read back with
+    ``weights_only=True``) under a key made like a cross-validation result's.
+    The arguments are those of :func:`cross_validate`.
+    """
+    prof, cfg, frames_per_window = _sizes(config, profile_name, scale, window, "final_retargeter")
+    progress = prof.name == "paper" if progress is None else progress
+    book = run_data or book_data()
+    key = _key(cfg, prof, seed, False, frames_per_window, book.fingerprint, kind="final")
+    weights, record = cache_dir() / f"{key}.pt", cache_dir() / f"{key}.json"
+    if use_cache and record.is_file() and weights.is_file():
+        meta = json.loads(record.read_text())
+        model = RNNRetargeter.load(weights, device=device)
+        return FinalModel(model, meta["profile"], meta["windows"], meta["train_s"], cached=True)
+    corpus = book.corpus
+    split = protocol.split(corpus, seed=0)
+    windows = protocol.rnn_windows(
+        corpus, split, prof.windows_per_expression, steps=frames_per_window, seed=seed
+    )
+    t0 = time.perf_counter()
+    model = RNNRetargeter(cfg).fit(
+        corpus.frames, corpus.weights, windows.middle, device=device, progress=progress
+    )
+    result = FinalModel(model, prof.name, prof.windows_per_expression, time.perf_counter() - t0)
+    if use_cache:
+        weights.parent.mkdir(parents=True, exist_ok=True)
+        partial = weights.with_suffix(".pt.tmp")
+        model.save(partial)
+        os.replace(partial, weights)  # the record is written last: it marks a complete model
+        meta = {"profile": result.profile, "windows": result.windows, "train_s": result.train_s}
+        _atomic_json(record, meta)
+    return result
