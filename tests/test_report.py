@@ -81,3 +81,20 @@ def test_paper_hours_scale_the_measured_rate_to_the_thesis_sizes():
     assert paper_hours(thesis_cfg, result) == pytest.approx(5 * full / (5 * flops / 2.0) / 3600)
     with pytest.raises(ValueError, match="no training time"):
         achieved_rate(replace(result, train_s=0.0))
+
+
+def test_loss_fall_measures_the_slope_of_the_training_loss():
+    from dataclasses import replace
+
+    from retarget_lib import experiments
+    from retarget_lib.report import loss_fall
+
+    cfg = experiments.thesis_config()
+    loss = tuple(1.0 - 0.002 * i for i in range(100))  # falls 0.002 per entry, an entry every 5 it.
+    r = experiments.CVResult(cfg, "book", (), (), (), (), 1000, 1.0, 0.0, loss, loss_every=5)
+    assert loss_fall(r) == pytest.approx(0.4)  # 0.002 per 5 iterations = 0.4 per 1000
+    assert loss_fall(r, until=250) == pytest.approx(0.4)
+    flat = replace(r, first_loss=(0.5,) * 100)
+    assert loss_fall(flat) == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match="fewer than 2 loss entries"):
+        loss_fall(r, until=5)

@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+import numpy as np
 from IPython.display import Markdown
 
 from .evaluate import paired_difference
@@ -145,3 +146,22 @@ def paper_hours(config: RNNConfig, result: CVResult) -> float:
 
     full = replace(config, blendshapes=BLENDSHAPES)
     return FOLDS * training_flops(full) / achieved_rate(result) / 3600
+
+
+def loss_fall(result: CVResult, until: int | None = None, share: float = 0.2) -> float:
+    """How fast the first stage's training loss still falls, per 1000 iterations.
+
+    A straight line is fitted to ``result.first_loss`` over the last ``share``
+    of the iterations up to ``until`` (default: the end of training); the
+    result is minus its slope, so a positive number means the loss is still
+    falling there.
+    """
+    loss = np.asarray(result.first_loss, dtype=float)
+    iterations = (np.arange(len(loss)) + 1) * result.loss_every
+    end = iterations[-1] if until is None else until
+    chosen = (iterations > (1 - share) * end) & (iterations <= end)
+    if chosen.sum() < 2:
+        raise ValueError(
+            f"loss_fall: fewer than 2 loss entries between {(1 - share) * end:.0f} and {end} iterations"
+        )
+    return float(-1000 * np.polyfit(iterations[chosen], loss[chosen], 1)[0])
