@@ -47,7 +47,8 @@ def main() -> None:
     scipy_predict = best_time(lambda: reference(flat_q), args.repeats)
 
     train_s, test_s = thesis.TABLE_17_S["RBFN"]
-    print(f"centres: {len(x)}; test frames: {len(q)} (synthetic session, seed {args.seed})")
+    source = "synthetic session" if data.is_synthetic() else "real session"
+    print(f"centres: {len(x)}; test frames: {len(q)} ({source}, seed {args.seed})")
     print(f"fit: {1e3 * fit:.2f} ms (target <= 10 ms; best of {args.repeats})")
     print(f"predict: {1e3 * predict:.2f} ms (target <= 20 ms)")
     print(f"RBFInterpolator: fit {1e3 * scipy_fit:.2f} ms, predict {1e3 * scipy_predict:.2f} ms")

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 import torch
@@ -79,7 +80,7 @@ def inference(config: RNNConfig, label: str) -> None:
     rng = np.random.default_rng(1)
     frames = rng.normal(0, 30, size=(12_000, 53, 3))
     weights = rng.uniform(size=(12_000, 14))
-    tiny = RNNConfig(**{**config.__dict__, "first_iterations": 1, "second_iterations": 1})
+    tiny = replace(config, first_iterations=1, second_iterations=1)
     rnn = RNNRetargeter(tiny).fit(frames, weights, np.arange(20, 11_980, 7), progress=False)
     rnn.predict(frames[:500])
     t0 = time.perf_counter()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from retarget_lib import evaluate
-from retarget_lib.markers import FACE_MARKERS, REGIONS
+from retarget_lib.markers import FACE_MARKERS
 from retarget_lib.rig import Rig
 
 
@@ -37,7 +37,6 @@ def test_cost_sums_euclidean_distances_per_region():
     assert c == pytest.approx({"eyes": 2.0, "brows": 0.0, "mouth": 20.0, "total": 23.0})
     d = evaluate.marker_distances(w, frames, rig)
     assert d.shape == (4, 53) and d[0, mouth] == pytest.approx(5.0)
-    assert set(REGIONS) >= {"eyes", "brows", "mouth"}
 
 
 def test_cost_table_has_one_row_per_expression_and_a_total():

@@ -51,7 +51,9 @@ def test_runs_stop_at_labels_dialogs_and_masks():
         (20, "angry"),
         (30, "sad"),
     ]
-    assert len({c.dialog[a] for a, _, _ in runs[:2]}) == 1
+    joined = Corpus(c.frames[:4], c.weights[:4], np.array(["angry"] * 4), np.array([0, 0, 1, 1]),
+                    ("a", "b"), FPS)  # fmt: skip
+    assert joined.runs() == [(0, 2, "angry"), (2, 4, "angry")]  # one label, two dialogs: two runs
     mask = np.ones(len(c), dtype=bool)
     mask[5] = False
     assert [(a, b) for a, b, _ in c.runs(mask)][:2] == [(0, 5), (6, 20)]

@@ -20,8 +20,14 @@ here so that the solve, the RBFN and the RNN can be compared on them:
   whatever its speed; frame-to-frame trembling has large ones.
 * :func:`eye_asymmetry`: left minus right eye-closed weight, per frame.
 
+:func:`plateau_length` and :func:`jump_share` describe the stepwise output of
+a classifier (weights that sit still, then jump).
+
 On synthetic data the true weights are known, so :func:`weight_error` compares
 any estimate with them directly.
+
+**Comparing settings.** :func:`paired_difference` compares the fold costs of
+two settings run on the same folds (a paired t over the folds).
 """
 
 from __future__ import annotations
@@ -31,16 +37,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .markers import BLENDSHAPES, EXPRESSIONS, FACE_MARKERS, REGIONS
+from .markers import BLENDSHAPES, EXPRESSIONS, FACE_MARKERS, REGIONS, marker_index
 from .rig import Rig
 
 COST_REGIONS: tuple[str, ...] = ("eyes", "brows", "mouth", "total")
 """The columns of the thesis's cost tables: three regions of Table 1 and the whole face."""
 
 _REGION_ROWS = {
-    **{
-        r: np.array([FACE_MARKERS.index(m) for m in REGIONS[r]]) for r in ("eyes", "brows", "mouth")
-    },
+    **{r: marker_index(REGIONS[r]) for r in COST_REGIONS[:-1]},
     "total": np.arange(len(FACE_MARKERS)),
 }
 

@@ -311,10 +311,16 @@ def _key(
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
-def _sizes(
-    config: RNNConfig, profile_name: str | None, scale: bool, window: int | None, caller: str
-) -> tuple[Profile, RNNConfig, int]:
-    """The profile, the configuration at its sizes, and the frames per training window."""
+def _prepare(
+    config: RNNConfig,
+    profile_name: str | None,
+    scale: bool,
+    window: int | None,
+    progress: bool | None,
+    run_data: RunData | None,
+    caller: str,
+) -> tuple[Profile, RNNConfig, int, bool, RunData]:
+    """The profile, the configuration at its sizes, the frames per window, progress and data."""
     prof = profile(profile_name)
     cfg = prof.scale(config) if scale else config
     frames_per_window = window_steps(cfg) if window is None else window
@@ -323,7 +329,18 @@ def _sizes(
             f"{caller}: window={window} frames is too short for {cfg.steps} time steps "
             f"on both sides (at least {2 * cfg.steps - 1})"
         )
-    return prof, cfg, frames_per_window
+    shown = prof.name == "paper" if progress is None else progress
+    return prof, cfg, frames_per_window, shown, run_data or book_data()
+
+
+def _training_windows(
+    book: RunData, prof: Profile, frames_per_window: int, seed: int
+) -> protocol.Windows:
+    """The profile's training windows: drawn from the pool left by the test sequences (seed 0)."""
+    split = protocol.split(book.corpus, seed=0)
+    return protocol.rnn_windows(
+        book.corpus, split, prof.windows_per_expression, steps=frames_per_window, seed=seed
+    )
 
 
 def cross_validate(
@@ -356,18 +373,15 @@ def cross_validate(
             a longer window draws other windows, which lets runs with
             different time steps share one training set.
     """
-    prof, cfg, frames_per_window = _sizes(config, profile_name, scale, window, "cross_validate")
-    progress = prof.name == "paper" if progress is None else progress
-    book = run_data or book_data()
+    prof, cfg, frames_per_window, progress, book = _prepare(
+        config, profile_name, scale, window, progress, run_data, "cross_validate"
+    )
     key = _key(cfg, prof, seed, stratified, frames_per_window, book.fingerprint)
     path = cache_dir() / f"{key}.json"
     if use_cache and path.is_file():
         return _from_json(json.loads(path.read_text()), cfg)
     corpus = book.corpus
-    split = protocol.split(corpus, seed=0)
-    windows = protocol.rnn_windows(
-        corpus, split, prof.windows_per_expression, steps=frames_per_window, seed=seed
-    )
+    windows = _training_windows(book, prof, frames_per_window, seed)
     parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
     middles = windows.middle
     t0 = time.perf_counter()
@@ -418,8 +432,7 @@ def cross_validate(
 
 
 def _write_json(path: Path, result: CVResult) -> None:
-    record = asdict(result)
-    record["config"] = asdict(result.config)
+    record = asdict(result)  # the configuration becomes a dict too
     record.pop("cached")
     _atomic_json(path, record)
 
@@ -488,27 +501,22 @@ def final_retargeter(
     ``weights_only=True``) under a key made like a cross-validation result's.
     The arguments are those of :func:`cross_validate`.
     """
-    prof, cfg, frames_per_window = _sizes(config, profile_name, scale, window, "final_retargeter")
-    progress = prof.name == "paper" if progress is None else progress
-    book = run_data or book_data()
+    prof, cfg, frames_per_window, progress, book = _prepare(
+        config, profile_name, scale, window, progress, run_data, "final_retargeter"
+    )
     key = _key(cfg, prof, seed, False, frames_per_window, book.fingerprint, kind="final")
     weights, record = cache_dir() / f"{key}.pt", cache_dir() / f"{key}.json"
     if use_cache and record.is_file() and weights.is_file():
         meta = json.loads(record.read_text())
         model = RNNRetargeter.load(weights, device=device)
         return FinalModel(model, meta["profile"], meta["windows"], meta["train_s"], cached=True)
-    corpus = book.corpus
-    split = protocol.split(corpus, seed=0)
-    windows = protocol.rnn_windows(
-        corpus, split, prof.windows_per_expression, steps=frames_per_window, seed=seed
-    )
+    windows = _training_windows(book, prof, frames_per_window, seed)
     t0 = time.perf_counter()
     model = RNNRetargeter(cfg).fit(
-        corpus.frames, corpus.weights, windows.middle, device=device, progress=progress
+        book.corpus.frames, book.corpus.weights, windows.middle, device=device, progress=progress
     )
     result = FinalModel(model, prof.name, prof.windows_per_expression, time.perf_counter() - t0)
     if use_cache:
-        weights.parent.mkdir(parents=True, exist_ok=True)
         partial = weights.with_suffix(".pt.tmp")
         model.save(partial)
         os.replace(partial, weights)  # the record is written last: it marks a complete model

@@ -496,7 +496,10 @@ def plot_fold_costs(
     if not names:
         raise ValueError("plot_fold_costs: no settings given")
     folds = np.array([np.asarray(columns[n], dtype=float)[:5] for n in names])  # (settings, 5)
-    base = folds[names.index(reference if reference is not None else names[0])].mean()
+    ref = names[0] if reference is None else reference
+    if ref not in names:
+        raise ValueError(f"plot_fold_costs: reference {ref!r} is not one of the settings {names}")
+    base = folds[names.index(ref)].mean()
     pos = np.arange(len(names)) if x is None else np.asarray(x, dtype=float)
     if len(pos) != len(names):
         raise ValueError(f"plot_fold_costs: {len(pos)} positions for {len(names)} settings")
@@ -506,7 +509,7 @@ def plot_fold_costs(
         ax.plot(pos, folds[:, k] / base, "o-", color="0.75", lw=0.8, ms=3)
     ax.plot(pos, folds.mean(axis=1) / base, "o-", lw=2, label="mean of the folds")
     ax.set_xticks(pos, names, fontsize=8)
-    ax.set_ylabel(f"fold cost / mean fold cost of {reference or names[0]}", fontsize=8)
+    ax.set_ylabel(f"fold cost / mean fold cost of {ref}", fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)
     return ax

@@ -321,6 +321,8 @@ class Windows:
 
 def window_starts(corpus: Corpus, split: Split, steps: int) -> dict[str, np.ndarray]:
     """Per expression, the first frames of every ``steps``-frame window :func:`rnn_windows` may draw."""
+    if steps < 1:
+        raise ValueError(f"window_starts: steps must be at least 1 frame, got {steps}")
     runs = corpus.runs(split.train)
     return {
         e: np.concatenate(

@@ -108,14 +108,6 @@ def as_features(frames: np.ndarray, name: str = "frames") -> np.ndarray:
     return x
 
 
-def squared_distances(x: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``(N, M)`` squared Euclidean distances between rows of ``x`` and of ``c``, clipped at 0."""
-    d2 = x @ (-2.0 * c.T)
-    d2 += np.einsum("ij,ij->i", x, x)[:, None]
-    d2 += np.einsum("ij,ij->i", c, c)[None, :]
-    return np.maximum(d2, 0.0, out=d2)
-
-
 def duplicate_groups(x: np.ndarray) -> list[np.ndarray]:
     """Row indices of ``x`` that hold identical frames, one array per repeated frame."""
     _, inverse, counts = np.unique(x, axis=0, return_inverse=True, return_counts=True)
@@ -207,9 +199,12 @@ class RBFN:
         self.offset = x.mean(axis=0)
         self.centres = x
         c = x - self.offset
-        d2 = squared_distances(c, c)
+        self._minus_2ct = np.ascontiguousarray(-2.0 * c.T)
+        self._cc = np.einsum("ij,ij->i", c, c)[None, :]
+        d2 = self._squared_distances(c)
         np.fill_diagonal(d2, 0.0)
-        nearest = d2 + np.diag(np.full(len(c), np.inf))
+        nearest = d2.copy()
+        np.fill_diagonal(nearest, np.inf)
         self.widths = self.scale * np.sqrt(nearest.min(axis=1))
         self._s2 = self.widths[None, :] ** 2
         h = self._phi(d2, self._s2)
@@ -227,16 +222,8 @@ class RBFN:
                 f"RBFN.fit: solving the kernel system gave non-finite weights for kernel "
                 f"{self.kernel!r}; try ridge > 0"
             )
-        self._centred = c
-        self._minus_2ct = np.ascontiguousarray(-2.0 * c.T)
-        self._cc = np.einsum("ij,ij->i", c, c)[None, :]
         self.coef = coef
         return self
-
-    def kernel_matrix(self, frames: np.ndarray) -> np.ndarray:
-        """``(M, N)``: every centre's kernel at each of the given frames (``H`` on the centres)."""
-        self._check_fitted()
-        return self._kernel(self._features(frames))
 
     def predict(self, frames: np.ndarray) -> np.ndarray:
         """``(M, K)`` weights for frames ``(M, 53, 3)`` (or ``(M, D)``), clipped to [0, 1] if ``clip``."""
@@ -251,19 +238,25 @@ class RBFN:
 
     def _features(self, frames: np.ndarray) -> np.ndarray:
         x = as_features(frames)
-        if x.shape[1] != self._centred.shape[1]:
+        if x.shape[1] != self.centres.shape[1]:
             raise ValueError(
                 f"frames have {x.shape[1]} values per row; the network was fitted on "
-                f"{self._centred.shape[1]}"
+                f"{self.centres.shape[1]}"
             )
         return x
 
-    def _kernel(self, x: np.ndarray) -> np.ndarray:
-        xc = x - self.offset
-        r2 = xc @ self._minus_2ct  # the squared_distances formula, centre terms precomputed
+    def _squared_distances(self, xc: np.ndarray) -> np.ndarray:
+        """``(N, M)`` squared distances from centred frames to the centres, clipped at 0.
+
+        ``|x|^2 + |c|^2 - 2 x.c``, the centres' terms worked out once in :meth:`fit`.
+        """
+        r2 = xc @ self._minus_2ct
         r2 += np.einsum("ij,ij->i", xc, xc)[:, None]
         r2 += self._cc
-        return self._phi(np.maximum(r2, 0.0, out=r2), self._s2)
+        return np.maximum(r2, 0.0, out=r2)
+
+    def _kernel(self, x: np.ndarray) -> np.ndarray:
+        return self._phi(self._squared_distances(x - self.offset), self._s2)
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "coef"):

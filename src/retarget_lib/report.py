@@ -81,19 +81,23 @@ def fold_table(
     tables of :mod:`retarget_lib.thesis` store them.
     """
     names = list(columns)
-    if any(len(columns[n]) != 6 for n in names):
-        raise ValueError("fold_table: every column needs 6 values (folds 1-5 and the total)")
+    for n in names:
+        if len(columns[n]) != 6:
+            raise ValueError(
+                f"fold_table: column {n!r} has {len(columns[n])} values; "
+                "every column needs 6 values (folds 1-5 and the total)"
+            )
     rows = [[f"Fold {k + 1}", *(float(columns[n][k]) for n in names)] for k in range(5)]
     rows.append(["Total", *(float(columns[n][5]) for n in names)])
     return markdown_table([corner, *names], rows, digits=digits)
 
 
-Folds = Sequence[float]
+_Folds = Sequence[float]
 
 
 def paired_table(
-    ours: Mapping[str, tuple[Folds, Folds]],
-    thesis: Mapping[str, tuple[Folds, Folds]] | None = None,
+    ours: Mapping[str, tuple[_Folds, _Folds]],
+    thesis: Mapping[str, tuple[_Folds, _Folds]] | None = None,
     corner: str = "setting vs base",
 ) -> Markdown:
     """Each comparison's change of the mean fold cost (%), paired t and folds better, side by side.
@@ -104,7 +108,7 @@ def paired_table(
     :func:`retarget_lib.evaluate.paired_difference`.
     """
 
-    def cells(pair: tuple[Folds, Folds]) -> list[object]:
+    def cells(pair: tuple[_Folds, _Folds]) -> list[object]:
         a, b = (list(map(float, x))[:5] for x in pair)
         d = paired_difference(a, b)
         return [100 * d.mean / (sum(b) / len(b)), d.t, d.wins]
@@ -142,10 +146,12 @@ def paper_hours(config: RNNConfig, result: CVResult) -> float:
     Small models waste more of their time outside the products than large
     ones, so this errs on the slow side.
     """
-    from .experiments import FOLDS, training_flops
+    from .experiments import training_flops
 
+    if result.train_s <= 0:
+        raise ValueError("paper_hours: the result has no training time (train_s <= 0)")
     full = replace(config, blendshapes=BLENDSHAPES)
-    return FOLDS * training_flops(full) / achieved_rate(result) / 3600
+    return training_flops(full) / training_flops(result.config) * result.train_s / 3600
 
 
 def loss_fall(result: CVResult, until: int | None = None, share: float = 0.2) -> float:

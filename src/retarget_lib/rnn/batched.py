@@ -266,20 +266,36 @@ def step_flops(inputs: int, hidden: int, layers: int = 1) -> int:
     return 2 * (4 * hidden * (inputs + hidden) + (layers - 1) * 4 * hidden * 2 * hidden)
 
 
+def reads_everything(features: torch.Tensor, columns: torch.Tensor) -> bool:
+    """Whether every model's ``columns`` ``(M, D)`` are all of ``features``' real columns, in order."""
+    n = features.shape[1] - 1
+    every = torch.arange(n, device=columns.device)
+    return columns.shape[1] == n and bool((columns == every).all())
+
+
 def gather_inputs(
-    features: torch.Tensor, middles: torch.Tensor, offsets: torch.Tensor, columns: torch.Tensor
+    features: torch.Tensor,
+    middles: torch.Tensor,
+    offsets: torch.Tensor,
+    columns: torch.Tensor,
+    everything: bool | None = None,
 ) -> torch.Tensor:
     """Inputs ``(M, B, S, D)`` for frames ``middles`` ``(M, B)``.
 
     ``features`` is ``(T, F + 1)`` with a last column of zeros that padded
-    ``columns`` ``(M, D)`` point to; ``offsets`` is ``(M, S)``.
+    ``columns`` ``(M, D)`` point to; ``offsets`` is ``(M, S)``. ``everything``
+    is :func:`reads_everything` of the columns, worked out here when not
+    given (callers in a loop pass it, so that a GPU is not waited for).
     """
     frames = middles.unsqueeze(-1) + offsets.unsqueeze(1)  # (M, B, S)
-    if columns.shape[1] == features.shape[1] - 1 and bool((columns == columns[:1]).all()):
-        cols = columns[0]
-        if bool((cols == torch.arange(len(cols), device=cols.device)).all()):
-            return features[frames, :-1]  # every model reads every feature: one gather
+    if reads_everything(features, columns) if everything is None else everything:
+        return features[frames, :-1]  # every model reads every feature: one gather
     return features[frames.unsqueeze(-1), columns[:, None, None, :]]
+
+
+def combined_seed(*parts: int) -> int:
+    """One 32-bit seed from several integers (NumPy's ``SeedSequence``)."""
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
 
 
 def _padded(arrays: list[np.ndarray], fill: int) -> torch.Tensor:
@@ -351,15 +367,16 @@ def train(
     labels = _padded([np.asarray(s.labels) for s in specs], 0).to(device)
     sizes = [len(s.middles) for s in specs]
     masks = torch.Generator(device=device).manual_seed(
-        int(np.random.SeedSequence([int(s.seed) for s in specs]).generate_state(1)[0])
+        combined_seed(*(s.seed for s in specs))
     )  # dropout masks: the same for the same stack of models
+    everything = reads_everything(features, columns)
     optimiser = torch.optim.Adam(stack.parameters(), lr=learning_rate)
     rows = torch.arange(len(specs), device=device)[:, None]
-    losses: list[float] = []
+    totals: list[torch.Tensor] = []
     stack.train()
     with tqdm(total=iterations, desc=description, disable=_quiet(progress, iterations)) as bar:
         for pick in _batches(sizes, [s.seed for s in specs], iterations, batch, device):
-            x = gather_inputs(features, middles[rows, pick], offsets, columns)
+            x = gather_inputs(features, middles[rows, pick], offsets, columns, everything)
             scores = stack(x, generator=masks)
             y = labels[rows, pick]
             loss = nn.functional.cross_entropy(
@@ -369,10 +386,10 @@ def train(
             optimiser.zero_grad(set_to_none=True)
             total.backward()
             optimiser.step()
-            losses.append(float(total.detach()) / len(specs))
+            totals.append(total.detach())  # read back once at the end, not every iteration
             bar.update()
     stack.eval()
-    return losses
+    return [value / len(specs) for value in torch.stack(totals).tolist()] if totals else []
 
 
 @torch.inference_mode()
@@ -397,6 +414,7 @@ def probabilities(
     out = [np.zeros((len(q), c)) for q, c in zip(queries, stack.n_classes, strict=True)]
     order = sorted(range(len(queries)), key=lambda i: len(queries[i]))
     stack.eval()
+    everything = reads_everything(features, columns)
     shared = all(np.array_equal(queries[0], q) for q in queries[1:])
     size = len(order) if shared else group
     for g in range(0, len(order), size):
@@ -416,7 +434,7 @@ def probabilities(
                 rows = torch.arange(len(members), device=device)[:, None, None]
                 scores = sub(None, first_inputs=projected[rows, where])
             else:
-                scores = sub(gather_inputs(features, block, offsets[idx], columns[idx]))
+                scores = sub(gather_inputs(features, block, offsets[idx], columns[idx], everything))
             p = torch.softmax(scores, dim=-1).double().cpu().numpy()
             for k, i in enumerate(members):
                 n = min(len(queries[i]) - lo, block.shape[1])

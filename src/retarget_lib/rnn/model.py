@@ -48,7 +48,7 @@ class RNNConfig:
         scheme: ``"basic"``, ``"ceil"``, ``"floor"`` or ``"round"`` (section 5.3.1).
         direction: ``"lstm"`` (previous frames) or ``"blstm"`` (the thesis's product of two).
         inputs: ``"all"`` markers, Table 1 ``"regions"`` or Table 2 ``"specific"`` markers.
-        steps: time steps, the frames each model reads (2 to 11).
+        steps: time steps, the frames each model reads (1 to 11; the thesis uses 2 to 6).
         hidden: hidden units of each cell (the thesis's "hidden layers").
         layers: stacked cells (section 5.3.8).
         dropout: probability of dropping an input value of a cell while training (5.3.5).
@@ -85,7 +85,7 @@ class RNNConfig:
             (
                 min(self.first_iterations, self.first_batch, self.second_batch) >= 1
                 and self.second_iterations >= 0,
-                "iterations and batch sizes must be positive",
+                "first_iterations and batch sizes must be at least 1, second_iterations at least 0",
             ),
             (self.learning_rate > 0, "learning_rate must be positive"),
             (
@@ -172,8 +172,6 @@ class RNNRetargeter:
         self, frames: np.ndarray, middles: np.ndarray, *, device: str | None = None
     ) -> np.ndarray:
         """Weights ``(n, 14)`` of the frames ``middles`` of ``frames`` ``(T, 53, 3)``."""
-        if not self.stacks:
-            raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
         feats, mids = self._window_features(frames, middles, self._on(device))
         cfg = self.config
         n = len(mids)
@@ -187,9 +185,9 @@ class RNNRetargeter:
         for b, p in joint.items():
             first[b] = p.argmax(axis=1)
         sizes = n_second(cfg.scheme)
+        middle = (np.array(sizes) - 1) // 2
         for b in joint:  # dozens without a model: their middle value
-            for d, size in enumerate(sizes):
-                second[b, first[b] == d] = (size - 1) // 2
+            second[b] = middle[first[b]]
         joint2: dict[tuple[int, int], np.ndarray] = {}
         for stack, slots in self._stage(1):
             rows = [np.flatnonzero(first[s.blendshape] == s.dozen) for s in slots]
@@ -212,8 +210,6 @@ class RNNRetargeter:
         With ``direction="blstm"`` the prediction is the argmax of the product
         of the ``"backward"`` and ``"forward"`` entries.
         """
-        if not self.stacks:
-            raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
         b = BLENDSHAPES.index(blendshape)
         feats, mids = self._window_features(frames, middles, self._on(None))
         out = {}
@@ -252,6 +248,8 @@ class RNNRetargeter:
 
     def _on(self, device: str | None) -> torch.device:
         """The device to predict on (default: where the models are); moves them there."""
+        if not self.stacks:
+            raise RuntimeError("RNNRetargeter: call fit (or load) before predicting")
         dev = _device(device) if device else self.stacks[0].out_weight.device
         self.stacks = [s.to(dev) for s in self.stacks]
         return dev
@@ -386,10 +384,6 @@ def _check_middles(middles: np.ndarray, n_frames: int, margins: tuple[int, int])
     return mids
 
 
-def _seed(*parts: int) -> int:
-    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
-
-
 def _new_stack(
     cfg: RNNConfig, in_dims: list[int], n_classes: list[int], seeds: list[int] | None
 ) -> batched.StackedLSTM:
@@ -443,11 +437,11 @@ def fit_many(
                 offs = cfg.offsets(side)
                 models.append(
                     (f, _Slot(b, s, 0, 0), batched.ModelSpec(
-                        mids, first, n_first(cfg.scheme), offs, cols, _seed(cfg.seed, b, s, 0, 0)
+                        mids, first, n_first(cfg.scheme), offs, cols, batched.combined_seed(cfg.seed, b, s, 0, 0)
                     ))
                 )  # fmt: skip
                 for d, size in enumerate(sizes):
-                    if size == 1 or cfg.scheme == "basic":
+                    if size == 1:  # one value in the dozen (every class of "basic")
                         continue
                     sel = first == d
                     if not sel.any():
@@ -456,7 +450,7 @@ def fit_many(
                         continue
                     models.append(
                         (f, _Slot(b, s, 1, d), batched.ModelSpec(
-                            mids[sel], second[sel], size, offs, cols, _seed(cfg.seed, b, s, 1, d)
+                            mids[sel], second[sel], size, offs, cols, batched.combined_seed(cfg.seed, b, s, 1, d)
                         ))
                     )  # fmt: skip
     out = [RNNRetargeter(cfg) for _ in folds]

@@ -54,6 +54,8 @@ def to_integers(weights: np.ndarray) -> np.ndarray:
 
 
 def _dozen_of(v: np.ndarray, scheme: str) -> np.ndarray:
+    if scheme == "basic":  # one class per value
+        return v
     if scheme == "ceil":
         return -((-v) // 10)
     if scheme == "floor":
@@ -66,8 +68,6 @@ def dozens(scheme: str) -> tuple[tuple[int, ...], ...]:
     """The integer values of each first-stage class, in order (one class each for ``basic``)."""
     _check_scheme(scheme)
     values = np.arange(WEIGHT_STEPS + 1)
-    if scheme == "basic":
-        return tuple((int(v),) for v in values)
     d = _dozen_of(values, scheme)
     return tuple(tuple(int(v) for v in values[d == k]) for k in range(d.max() + 1))
 
@@ -95,8 +95,6 @@ def split_weights(weights: np.ndarray, scheme: str) -> tuple[np.ndarray, np.ndar
     """
     _check_scheme(scheme)
     v = to_integers(weights)
-    if scheme == "basic":
-        return v, np.zeros_like(v)
     d = _dozen_of(v, scheme)
     return d, v - _lowest(scheme)[d]
 
