@@ -23,6 +23,7 @@ parts:
       - file: book/rnn_batch
       - file: book/rnn_iterations
       - file: book/rnn_cells
+      - file: book/rnn_best
   - caption: "Back matter"
     chapters:
       - file: book/bibliography
