@@ -1,14 +1,9 @@
-"""How good retargeted weights are: the thesis's cost, and what that cost cannot see.
+"""How good retargeted weights are: the thesis's cost, what that cost cannot see, and the survey.
 
-**The cost** (sections 5 and 6.1 of the thesis): predicted weights are turned
-back into marker positions through the rig, and the Euclidean distance from
-each reconstructed marker to the captured one is summed, over the frames of a
-test sequence and over the markers of a region (eyes, brows and mouth of
-Table 1) or of the whole face (all 53 markers, the "total"). Lower is better;
-the unit is mm summed over marker-frames, so the numbers grow with the length
-of the sequence. :func:`marker_distances` gives the per-frame, per-marker
-distances, :func:`cost` their sums by region, and :func:`cost_table` one row
-per expression plus the total row, the layout of the thesis's Tables 3 and 6.
+**The cost** (sections 5 and 6.1 of the thesis) lives in :mod:`retarget_lib.cost`
+and is re-exported here: :func:`marker_distances`, :func:`cost`, :func:`cost_table`
+and :data:`COST_REGIONS`. :func:`common_frames` picks the frames every method
+predicted, as section 6.1 compares the RBFN and the RNN only where both have an answer.
 
 **Faults by eye.** The thesis noticed two faults by eye: solved weights *shake* (section 5.1,
 eyelids, mouth and brows tremble from frame to frame) and the eyes close *out
@@ -28,40 +23,55 @@ any estimate with them directly.
 
 **Comparing settings.** :func:`paired_difference` compares the fold costs of
 two settings run on the same folds (a paired t over the folds).
+
+**The user study** (section 6.2): participants rated pairs of clips on a
+7-point Likert scale, oriented so that 7 favours the RNN and 1 the RBFN, and
+each group of ratings was tested against the neutral 4 with a one-sided
+Student's t-test. :func:`ttest_from_summary` redoes that test from a published
+mean, standard deviation and count (the thesis's Table 4); :func:`survey`
+does it from raw answers (:class:`SurveyAnswer`), per expression, per
+character and in total.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+from scipy import stats
 
-from .markers import BLENDSHAPES, EXPRESSIONS, FACE_MARKERS, REGIONS, marker_index
-from .rig import Rig
+from .cost import COST_REGIONS, check_weights, cost, cost_table, marker_distances
+from .markers import BLENDSHAPES
 
-COST_REGIONS: tuple[str, ...] = ("eyes", "brows", "mouth", "total")
-"""The columns of the thesis's cost tables: three regions of Table 1 and the whole face."""
-
-_REGION_ROWS = {
-    **{r: marker_index(REGIONS[r]) for r in COST_REGIONS[:-1]},
-    "total": np.arange(len(FACE_MARKERS)),
-}
+__all__ = [
+    "COST_REGIONS",
+    "PairedDifference",
+    "SurveyAnswer",
+    "SurveyResult",
+    "TTest",
+    "common_frames",
+    "cost",
+    "cost_table",
+    "eye_asymmetry",
+    "jitter",
+    "jump_share",
+    "marker_distances",
+    "paired_difference",
+    "plateau_length",
+    "survey",
+    "ttest_from_summary",
+    "weight_error",
+]
 
 _LEFT_EYE = BLENDSHAPES.index("left_eye_closed")
 _RIGHT_EYE = BLENDSHAPES.index("right_eye_closed")
 
 
-def _weights(weights: np.ndarray, name: str = "weights") -> np.ndarray:
-    w = np.asarray(weights, dtype=np.float64)
-    if w.ndim != 2 or w.shape[1] != len(BLENDSHAPES):
-        raise ValueError(f"{name} must have shape (T, {len(BLENDSHAPES)}), got {w.shape}")
-    return w
-
-
 def jitter(weights: np.ndarray) -> np.ndarray:
     """``(14,)``: the mean absolute second difference of each blendshape weight over time."""
-    w = _weights(weights)
+    w = check_weights(weights)
     if len(w) < 3:
         raise ValueError(f"jitter needs at least 3 frames, got {len(w)}")
     return np.abs(np.diff(w, n=2, axis=0)).mean(axis=0)
@@ -69,70 +79,18 @@ def jitter(weights: np.ndarray) -> np.ndarray:
 
 def eye_asymmetry(weights: np.ndarray) -> np.ndarray:
     """``(T,)``: left minus right eye-closed weight (0 when both eyes move together)."""
-    w = _weights(weights)
+    w = check_weights(weights)
     return w[:, _LEFT_EYE] - w[:, _RIGHT_EYE]
 
 
 def weight_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """``(14,)``: the mean absolute difference between estimated and true weights, per blendshape."""
-    e, t = _weights(estimate, "estimate"), _weights(truth, "truth")
+    e, t = check_weights(estimate, "estimate"), check_weights(truth, "truth")
     if e.shape != t.shape:
         raise ValueError(
             f"estimate and truth must have the same shape, got {e.shape} and {t.shape}"
         )
     return np.abs(e - t).mean(axis=0)
-
-
-def marker_distances(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> np.ndarray:
-    """``(T, 53)``: the distance (mm) from each rig-reconstructed marker to the captured one.
-
-    Args:
-        weights: ``(T, 14)`` predicted blendshape weights.
-        frames: ``(T, 53, 3)`` the captured (cleaned) face markers of the same frames.
-        rig: the rig that turns weights back into marker positions.
-    """
-    w = _weights(weights)
-    f = np.asarray(frames, dtype=np.float64)
-    if f.shape != (len(w), len(FACE_MARKERS), 3):
-        raise ValueError(
-            f"frames must have shape ({len(w)}, {len(FACE_MARKERS)}, 3) to match the weights, "
-            f"got {f.shape}"
-        )
-    bad = np.flatnonzero(~np.isfinite(f).reshape(len(f), -1).all(axis=1))
-    if len(bad):
-        raise ValueError(
-            f"frames has missing or infinite coordinates in {len(bad)} frames (first: {bad[0]}); "
-            "clean the motion capture before computing the cost"
-        )
-    return np.linalg.norm(rig.reconstruct(w) - f, axis=2)
-
-
-def cost(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> dict[str, float]:
-    """The thesis's cost of one sequence: summed marker distances per region of ``COST_REGIONS``."""
-    d = marker_distances(weights, frames, rig)
-    return {r: float(d[:, rows].sum()) for r, rows in _REGION_ROWS.items()}
-
-
-def cost_table(
-    weights: Mapping[str, np.ndarray], frames: Mapping[str, np.ndarray], rig: Rig
-) -> dict[str, dict[str, float]]:
-    """The cost of each expression's sequence and their sum, as ``table[row][region]``.
-
-    ``weights`` and ``frames`` map each expression (in ``EXPRESSIONS`` order when
-    present, then any others as given) to its predicted weights and captured
-    frames; the rows are those expressions and ``"total"``, the columns
-    ``COST_REGIONS``.
-    """
-    if set(weights) != set(frames):
-        raise ValueError(
-            f"weights and frames must cover the same sequences, got {sorted(weights)} and {sorted(frames)}"
-        )
-    order = [e for e in EXPRESSIONS if e in weights] + [e for e in weights if e not in EXPRESSIONS]
-    if "total" in order:
-        raise ValueError("'total' is the name of the sum row; name the sequences otherwise")
-    table = {e: cost(weights[e], frames[e], rig) for e in order}
-    table["total"] = {r: sum(table[e][r] for e in order) for r in COST_REGIONS}
-    return table
 
 
 def plateau_length(weights: np.ndarray) -> np.ndarray:
@@ -142,7 +100,7 @@ def plateau_length(weights: np.ndarray) -> np.ndarray:
     couple of frames" and then jumps; this measures the first half of that.
     Continuous estimates (the solve, the RBFN) give runs of about 1 frame.
     """
-    w = _weights(weights)
+    w = check_weights(weights)
     if len(w) < 2:
         raise ValueError(f"plateau_length needs at least 2 frames, got {len(w)}")
     changes = (np.diff(w, axis=0) != 0).sum(axis=0)
@@ -151,7 +109,7 @@ def plateau_length(weights: np.ndarray) -> np.ndarray:
 
 def jump_share(weights: np.ndarray, threshold: float = 0.1) -> np.ndarray:
     """``(14,)``: the share of frame-to-frame steps larger than ``threshold`` (the other half)."""
-    w = _weights(weights)
+    w = check_weights(weights)
     if len(w) < 2:
         raise ValueError(f"jump_share needs at least 2 frames, got {len(w)}")
     return (np.abs(np.diff(w, axis=0)) > threshold).mean(axis=0)
@@ -189,3 +147,178 @@ def paired_difference(a: Sequence[float], b: Sequence[float]) -> PairedDifferenc
     else:
         t = d.mean() / (sd / np.sqrt(len(d)))
     return PairedDifference(float(d.mean()), float(t), int((d < 0).sum()), len(d))
+
+
+def common_frames(*weights: np.ndarray) -> np.ndarray:
+    """``(T,)`` bool: the frames for which every one of ``weights`` has a finite prediction.
+
+    An RNN whose windows reach past either end of a sequence gives NaN rows
+    there; section 6.1 skips those frames for every method it compares.
+    """
+    if not weights:
+        raise ValueError("common_frames needs at least one array of weights")
+    arrays = [check_weights(w, f"weights[{i}]") for i, w in enumerate(weights)]
+    if len({len(w) for w in arrays}) != 1:
+        raise ValueError(f"the weights cover different frame counts: {[len(w) for w in arrays]}")
+    return np.logical_and.reduce([np.isfinite(w).all(axis=1) for w in arrays])
+
+
+@dataclass(frozen=True)
+class TTest:
+    """A one-sample Student's t-test of ratings against a neutral value.
+
+    Attributes:
+        mean, sd, n: the ratings' mean, sample standard deviation (ddof 1) and count.
+        mu: the value tested against (4, the middle of a 7-point scale).
+        t: ``(mean - mu) / (sd / sqrt(n))``.
+        p: the one-sided p-value in the direction of ``alternative``.
+        alternative: ``"less"`` (the ratings lean to 1) or ``"greater"`` (to 7).
+    """
+
+    mean: float
+    sd: float
+    n: int
+    mu: float
+    t: float
+    p: float
+    alternative: str
+
+    def verdict(self, alpha: float = 0.05, low: str = "RBFN", high: str = "RNN") -> str:
+        """The thesis's wording of the outcome at level ``alpha`` (Table 4's last column)."""
+        if self.p >= alpha:
+            return "No significance"
+        return f"{low if self.alternative == 'less' else high} significantly better"
+
+
+def ttest_from_summary(
+    mean: float,
+    sd: float,
+    n: int,
+    mu: float = 4.0,
+    alternative: Literal["less", "greater"] = "less",
+) -> TTest:
+    """The one-sided one-sample t-test from summary statistics (mean, sample sd, count).
+
+    This is how Table 4 of the thesis can be checked without its raw answers:
+    ``t = (mean - mu) / (sd / sqrt(n))`` with ``n - 1`` degrees of freedom.
+    """
+    if alternative not in ("less", "greater"):
+        raise ValueError(f"alternative must be 'less' or 'greater', got {alternative!r}")
+    if int(n) != n or n < 2:
+        raise ValueError(f"n must be an integer of at least 2, got {n!r}")
+    if not (np.isfinite(sd) and sd > 0):
+        raise ValueError(f"sd must be a positive number, got {sd!r}")
+    if not np.isfinite(mean):
+        raise ValueError(f"mean must be a finite number, got {mean!r}")
+    t = (mean - mu) / (sd / np.sqrt(n))
+    tail = stats.t.cdf if alternative == "less" else stats.t.sf
+    return TTest(
+        float(mean), float(sd), int(n), float(mu), float(t), float(tail(t, n - 1)), alternative
+    )
+
+
+LIKERT = range(1, 8)
+"""The answers of the survey's 7-point scale: 1 = the first clip is a lot better, 7 = the second."""
+
+
+@dataclass(frozen=True)
+class SurveyAnswer:
+    """One participant's rating of one pair of clips, as given.
+
+    Attributes:
+        participant: who answered.
+        character, expression: what the pair showed.
+        answer: 1..7 on the scale of :data:`LIKERT`, or ``None`` when left blank.
+        rnn_first: whether the RNN's clip was the first of the pair.
+    """
+
+    participant: str
+    character: str
+    expression: str
+    answer: int | None
+    rnn_first: bool
+
+    @property
+    def rating(self) -> int | None:
+        """The answer turned so that 7 means "the RNN is a lot better" (``None`` when blank)."""
+        if self.answer is None:
+            return None
+        return 8 - self.answer if self.rnn_first else self.answer
+
+
+@dataclass(frozen=True)
+class SurveyResult:
+    """Section 6.2's analysis of a survey: t-tests against the neutral rating.
+
+    Attributes:
+        by_expression, by_character: one :class:`TTest` per expression and per character.
+        total: the test over every rating.
+        blank: the ``(participant, character, expression)`` of each unanswered pair;
+            these are left out of the tests and counted here, as the thesis did
+            with its one blank answer.
+    """
+
+    by_expression: dict[str, TTest]
+    by_character: dict[str, TTest]
+    total: TTest
+    blank: tuple[tuple[str, str, str], ...]
+
+    def rows(self) -> dict[str, TTest]:
+        """Every test in Table 4's order: expressions, characters, then ``"total"``."""
+        return {**self.by_expression, **self.by_character, "total": self.total}
+
+
+def _ttest(ratings: Sequence[int], mu: float, alternative: str, group: str) -> TTest:
+    x = np.asarray(ratings, dtype=np.float64)
+    if len(x) < 2 or x.std(ddof=1) == 0:
+        raise ValueError(
+            f"survey: group {group!r} needs at least 2 ratings that are not all equal, got {list(x)}"
+        )
+    return ttest_from_summary(x.mean(), x.std(ddof=1), len(x), mu, alternative)  # type: ignore[arg-type]
+
+
+def survey(
+    answers: Iterable[SurveyAnswer],
+    mu: float = 4.0,
+    alternative: Literal["less", "greater"] = "less",
+) -> SurveyResult:
+    """Analyse raw Likert answers the way section 6.2 does.
+
+    Each answer is turned so that 7 favours the RNN (:attr:`SurveyAnswer.rating`);
+    blanks are set aside (and listed in :attr:`SurveyResult.blank`); each
+    expression, each character and all ratings together are tested against
+    ``mu`` with a one-sided t-test (``alternative="less"``: is the RBFN better?).
+    Groups appear in the order they first occur in ``answers``.
+    """
+    groups: dict[str, dict[str, list[int]]] = {"expression": {}, "character": {}}
+    every: list[int] = []
+    blank: list[tuple[str, str, str]] = []
+    seen: set[tuple[str, str, str]] = set()
+    for a in answers:
+        pair = (a.participant, a.character, a.expression)
+        if pair in seen:
+            raise ValueError(f"survey: {a.participant!r} rated {a.character}/{a.expression} twice")
+        seen.add(pair)
+        if a.answer is not None and a.answer not in LIKERT:
+            raise ValueError(
+                f"survey: {a.participant!r} answered {a.answer!r} for {a.character}/{a.expression}; "
+                "answers are integers 1 to 7 or blank"
+            )
+        if a.rating is None:
+            blank.append(pair)
+            continue
+        groups["expression"].setdefault(a.expression, []).append(a.rating)
+        groups["character"].setdefault(a.character, []).append(a.rating)
+        every.append(a.rating)
+    if not every:
+        raise ValueError("survey: no answered pair to analyse")
+    tests = {
+        kind: {name: _ttest(r, mu, alternative, name) for name, r in by.items()}
+        for kind, by in groups.items()
+    }
+    return SurveyResult(
+        tests["expression"],
+        tests["character"],
+        _ttest(every, mu, alternative, "total"),
+        tuple(blank),
+    )

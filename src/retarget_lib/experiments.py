@@ -24,7 +24,7 @@ Tables 7 to 16. The data are fixed by the protocol (:mod:`retarget_lib.protocol`
 the book's session, its test sequences held out (seed 0), and from the
 training pool ``windows_per_expression`` windows of each expression, split
 into five random folds. Each fold's models are trained on the other four;
-the fold's cost is the thesis's cost (:func:`retarget_lib.evaluate.cost`) of
+the fold's cost is the thesis's cost (:func:`retarget_lib.cost.cost`) of
 the predicted weights of its windows' middle frames. All five folds train
 together in one stack.
 
@@ -54,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import data, evaluate, protocol
+from . import cost, data, protocol
 from .markers import BLENDSHAPES, input_features
 from .rig import Rig
 from .rnn import RNNConfig, RNNRetargeter, fit_many
@@ -146,7 +146,7 @@ class CVResult:
     Attributes:
         config: the configuration that was trained (at the profile's sizes).
         profile: the profile's name.
-        folds: per fold, the cost by region (``evaluate.COST_REGIONS``).
+        folds: per fold, the cost by region (``cost.COST_REGIONS``).
         solved: per fold, the cost of the solved weights themselves (the floor).
         counts: ``(101,)`` how often each weight 0..100 (hundredths) was
             predicted, over all folds and blendshapes (Table 5 shows 0..9).
@@ -219,7 +219,7 @@ def book_data() -> RunData:
     return RunData.of(protocol.Corpus.from_session(session, rig), rig)
 
 
-RUNNER_SOURCES = ("experiments.py", "protocol.py", "evaluate.py", "rig.py", "markers.py", "rnn")
+RUNNER_SOURCES = ("experiments.py", "protocol.py", "cost.py", "rig.py", "markers.py", "rnn")
 """The sources a result depends on once its data are fixed (the data have their own fingerprint).
 
 Reading, cleaning and solving the session are covered by the data
@@ -404,8 +404,8 @@ def cross_validate(
         test = middles[part]
         predicted = model.predict_windows(corpus.frames, test, device=device)
         predicted[:, others] = corpus.weights[test][:, others]  # see CVResult
-        folds.append(evaluate.cost(predicted, corpus.frames[test], book.rig))
-        solved.append(evaluate.cost(corpus.weights[test], corpus.frames[test], book.rig))
+        folds.append(cost.cost(predicted, corpus.frames[test], book.rig))
+        solved.append(cost.cost(corpus.weights[test], corpus.frames[test], book.rig))
         counts += np.bincount(to_integers(predicted[:, chosen]).ravel(), minlength=101)
         target_counts += np.bincount(
             to_integers(corpus.weights[test][:, chosen]).ravel(), minlength=101

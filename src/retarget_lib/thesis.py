@@ -56,6 +56,52 @@ TABLE_17_S: dict[str, tuple[float, float]] = {
 }
 """Table 17 (appendix B): (training, testing) time in seconds of each method, on the 5 test sequences."""
 
+TABLE_3: dict[str, dict[str, tuple[float, ...]]] = {
+    "RBFN": {
+        "eyes": (77673.33863, 51652.93689, 69361.02799, 29421.32481, 70910.79507),
+        "brows": (170830.4391, 76997.38767, 69607.44765, 33422.32102, 48029.61052),
+        "mouth": (452220.7416, 223114.6833, 389144.2244, 315032.8154, 99563.35595),
+        "total": (1093599.338, 597898.5932, 766585.6658, 565946.5197, 409199.4966),
+    },
+    "RNN": {
+        "eyes": (102449.1128, 58550.80988, 72916.66126, 35702.55761, 73517.10054),
+        "brows": (171840.3323, 78221.13787, 80079.22977, 35572.32923, 38656.77095),
+        "mouth": (627923.4478, 319158.947, 506471.5337, 486950.6468, 190990.3878),
+        "total": (1340017.353, 744407.1802, 918582.3056, 761780.5744, 492076.3114),
+    },
+}
+"""Table 3 (section 6.1): test cost per method, region and expression (angry, frustrated,
+happy, neutral, sad), with the sequences' first and last frames skipped for both methods."""
+
+SECTION_6_1_RANGES: dict[str, tuple[tuple[str, float], tuple[str, float]]] = {
+    "eyes": (("sad", 3.7), ("angry", 31.6)),
+    "brows": (("sad", -19.4), ("happy", 15.0)),
+    "mouth": (("happy", 29.8), ("sad", 91.6)),
+    "total": (("happy", 19.6), ("neutral", 34.6)),
+}
+"""Section 6.1's quoted ranges: per region, (expression, % more cost of the RNN than the RBFN)
+at the low and the high end; a negative value is the thesis's "less cost"."""
+
+TABLE_4: dict[str, tuple[float, float, int, float, str]] = {
+    "angry": (3.182795699, 1.327510699, 93, -5.936549425, "RBFN significantly better"),
+    "frustrated": (2.903225806, 1.218711784, 93, -8.67876017, "RBFN significantly better"),
+    "happy": (3.548387097, 1.517144817, 93, -2.870653526, "RBFN significantly better"),
+    "neutral": (3.836956522, 1.40090944, 92, -1.116316345, "No significance"),
+    "sad": (3.860215054, 1.083516754, 93, -1.244131388, "No significance"),
+    "beast": (3.477419355, 1.50840862, 155, -4.313205637, "RBFN significantly better"),
+    "cartoon": (3.561290323, 1.315338156, 155, -4.152461793, "RBFN significantly better"),
+    "female": (3.279220779, 1.261295733, 154, -7.091623851, "RBFN significantly better"),
+    "total": (3.439655172, 1.371123332, 464, -8.803144619, "RBFN significantly better"),
+}
+"""Table 4 (section 6.2): (mean, standard deviation, n, T, outcome at p = 5 %) of the survey's
+ratings, 7 = the RNN a lot better, per expression, per character and in total."""
+
+SURVEY_PARTICIPANTS = 31
+"""People who filled in the survey of section 6.2 (15 comparisons each; one left one blank)."""
+
+SURVEY_ALPHA = 0.05
+"""The one-sided significance level of section 6.2."""
+
 TABLE_5: dict[str, tuple[int, ...]] = {
     "basic": (1048651, 5703, 6841, 6167, 10868, 8768, 7062, 8390, 10663, 6974),
     "ceil": (891802, 18280, 47399, 46042, 0, 55480, 0, 55588, 0, 13159),
