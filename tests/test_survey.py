@@ -101,3 +101,16 @@ def test_common_frames_skips_rows_any_method_left_out():
     assert evaluate.common_frames(a, b).tolist() == [False, True, True, True, True, False]
     with pytest.raises(ValueError, match="different frame counts"):
         evaluate.common_frames(a, b[:4])
+
+
+def test_power_matches_a_simulation():
+    rng = np.random.default_rng(0)
+    shift, sd, n = -0.4, 1.3, 40
+    ratings = rng.normal(4.0 + shift, sd, size=(4000, n))
+    t = (ratings.mean(axis=1) - 4.0) / (ratings.std(axis=1, ddof=1) / np.sqrt(n))
+    simulated = np.mean(stats.t.cdf(t, n - 1) < 0.05)
+    assert evaluate.ttest_power(shift, sd, n) == pytest.approx(simulated, abs=0.025)
+    assert evaluate.ttest_power(0.0, sd, n) == pytest.approx(0.05)  # no shift: the false-alarm rate
+    assert evaluate.ttest_power(shift, sd, 4 * n) > evaluate.ttest_power(shift, sd, n)
+    with pytest.raises(ValueError, match="n must be"):
+        evaluate.ttest_power(shift, sd, 1)

@@ -410,3 +410,17 @@ def test_generator_fingerprint_follows_the_code(monkeypatch, tmp_path):
     changed.write_bytes(Path(synth.__file__).read_bytes() + b"\n# changed\n")
     monkeypatch.setattr(synth, "__file__", str(changed))
     assert synth.generator_fingerprint() != before
+
+
+def test_true_weights_line_up_with_the_sessions_frames(session, tmp_path):
+    from retarget_lib import data
+    from retarget_lib.iemocap import open_session
+
+    dialogs = open_session(session)
+    names = [d.name for d in dialogs]
+    truth = data.true_weights(names, session)
+    assert truth.shape == (sum(len(d.mocap.time) for d in dialogs), len(BLENDSHAPES))
+    first = synth.load_ground_truth(session, names[0]).weights
+    assert np.array_equal(truth[: len(first)], first)
+    with pytest.raises(ValueError, match="not a synthetic session"):
+        data.true_weights(names, tmp_path)

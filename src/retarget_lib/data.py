@@ -9,6 +9,7 @@ generated on first use.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -70,3 +71,24 @@ def book_rig(session: Session | None = None) -> Rig:
     return Rig.from_character(
         np.median(frames, axis=0), human.marker_deltas(), human.marker_positions()
     )
+
+
+def true_weights(dialogs: Sequence[str], root: Path | None = None) -> np.ndarray:
+    """The synthetic actor's true weights ``(N, 14)`` of ``dialogs`` end to end, in that order.
+
+    They line up row for row with a :class:`retarget_lib.protocol.Corpus` built
+    from the same dialogs: ``true_weights(corpus.names)[rows]`` are the true
+    weights of any of its rows. ``root`` defaults to :func:`session_root`;
+    a real recording has no true weights (:func:`is_synthetic` is false) and
+    gives an error.
+    """
+    root = session_root() if root is None else root
+    if not is_synthetic(root):
+        raise ValueError(
+            f"true_weights: {root} is not a synthetic session; only those have true weights"
+        )
+    if not dialogs:
+        raise ValueError("true_weights: no dialogs given")
+    from .synth import load_ground_truth
+
+    return np.concatenate([load_ground_truth(root, d).weights for d in dialogs])

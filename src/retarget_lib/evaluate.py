@@ -62,6 +62,7 @@ __all__ = [
     "plateau_length",
     "survey",
     "ttest_from_summary",
+    "ttest_power",
     "weight_error",
 ]
 
@@ -322,3 +323,19 @@ def survey(
         _ttest(every, mu, alternative, "total"),
         tuple(blank),
     )
+
+
+def ttest_power(shift: float, sd: float, n: int, alpha: float = 0.05) -> float:
+    """The chance that the one-sided one-sample t-test at ``alpha`` detects a true shift.
+
+    ``shift`` is how far the true mean rating lies from the tested value, in the
+    direction the test looks (its size is what matters), ``sd`` the ratings'
+    standard deviation and ``n`` their count. Uses the noncentral t distribution.
+    """
+    if int(n) != n or n < 2:
+        raise ValueError(f"n must be an integer of at least 2, got {n!r}")
+    if not (np.isfinite(sd) and sd > 0) or not 0 < alpha < 1:
+        raise ValueError(f"need sd > 0 and 0 < alpha < 1, got sd={sd!r}, alpha={alpha!r}")
+    df = n - 1
+    critical = stats.t.ppf(1 - alpha, df)
+    return float(stats.nct.sf(critical, df, abs(shift) / (sd / np.sqrt(n))))

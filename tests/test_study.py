@@ -1,0 +1,101 @@
+"""Blind pairs for the user study: export, answer key kept apart, answers read back."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from retarget_lib import evaluate, study
+
+
+def _clips(chars=("human", "beast"), exprs=("angry", "sad", "happy")):
+    rng = np.random.default_rng(0)
+    return {
+        (c, e): {m: rng.integers(0, 255, size=(3, 16, 16, 3), dtype=np.uint8) for m in ("RBFN", "RNN")}
+        for c in chars
+        for e in exprs
+    }  # fmt: skip
+
+
+def test_export_writes_blind_pairs_and_a_separate_key(tmp_path):
+    clips = _clips()
+    paths = study.export_pairs(clips, tmp_path / "survey", tmp_path / "key" / "key.json", seed=3)
+    names = sorted(p.name for p in paths)
+    assert len([n for n in names if n.endswith(".mp4")]) == 2 * len(clips)
+    assert "answers.csv" in names and "instructions.txt" in names
+    assert not any("RNN" in n or "RBFN" in n for n in names)  # nothing on the participants' side
+    pairs = study.read_key(tmp_path / "key" / "key.json")
+    assert sorted((p["character"], p["expression"]) for p in pairs.values()) == sorted(clips)
+    firsts = [p["option_1"] for p in pairs.values()]
+    assert set(firsts) == {"RBFN", "RNN"}  # both sides occur with this seed
+    again = study.export_pairs(clips, tmp_path / "again", tmp_path / "k2.json", seed=3)
+    assert len(again) == len(paths) and study.read_key(tmp_path / "k2.json") == pairs
+
+
+def test_export_refuses_a_key_inside_the_folder_or_a_used_folder(tmp_path):
+    with pytest.raises(ValueError, match="kept apart"):
+        study.export_pairs(_clips(), tmp_path / "s", tmp_path / "s" / "key.json")
+    (tmp_path / "used").mkdir()
+    (tmp_path / "used" / "old.txt").write_text("x")
+    with pytest.raises(ValueError, match="is not empty"):
+        study.export_pairs(_clips(), tmp_path / "used", tmp_path / "key.json")
+    odd = {("human", "sad"): {"RBFN": np.zeros((2, 8, 8, 3), np.uint8)}}
+    with pytest.raises(ValueError, match="same two methods"):
+        study.export_pairs(odd, tmp_path / "n", tmp_path / "key.json")
+
+
+def _fill(sheet, rows):
+    header = next(csv.reader(sheet.open()))
+    with sheet.open("a", newline="") as f:
+        for who, values in rows:
+            csv.writer(f).writerow([who, *values])
+    return header[1:]
+
+
+def test_answers_are_oriented_by_the_key(tmp_path):
+    study.export_pairs(_clips(), tmp_path / "s", tmp_path / "key.json", seed=1)
+    pairs = study.read_key(tmp_path / "key.json")
+    sheet = tmp_path / "s" / "answers.csv"
+    header = next(csv.reader(sheet.open()))[1:]
+    # P1 always picks the RNN's side strongly; P2 leaves the first pair blank
+    p1 = ["1" if pairs[h]["option_1"] == "RNN" else "7" for h in header]
+    p2 = ["", *("4" for _ in header[1:])]
+    _fill(sheet, [("P1", p1), ("P2", p2)])
+    answers = study.read_answers(sheet, tmp_path / "key.json")
+    assert len(answers) == 2 * len(header)
+    assert all(a.rating == 7 for a in answers if a.participant == "P1")
+    assert next(a.answer for a in answers if a.participant == "P2") is None
+    result = evaluate.survey(answers, alternative="greater")
+    assert result.blank == (
+        (("P2", pairs[header[0]]["character"], pairs[header[0]]["expression"])),
+    )
+    assert result.total.n == 2 * len(header) - 1
+
+
+def test_bad_answer_sheets_name_the_file_line_and_pair(tmp_path):
+    study.export_pairs(_clips(), tmp_path / "s", tmp_path / "key.json")
+    sheet = tmp_path / "s" / "answers.csv"
+    header = _fill(sheet, [("P1", ["3"] * 5 + ["8"])])
+    with pytest.raises(
+        ValueError, match=rf"answers.csv, line 2, {header[5]}: '8' is not an answer"
+    ):
+        study.read_answers(sheet, tmp_path / "key.json")
+    sheet.write_text("participant,pair_99\nP1,3\n")
+    with pytest.raises(ValueError, match=r"line 1: pairs \['pair_99'\] are not in the key"):
+        study.read_answers(sheet, tmp_path / "key.json")
+    sheet.write_text(
+        ",".join(["participant", *header])
+        + "\nP1,"
+        + ",".join("4" * 6)
+        + "\nP1,"
+        + ",".join("4" * 6)
+        + "\n"
+    )
+    with pytest.raises(ValueError, match="line 3: participant 'P1' is empty or repeated"):
+        study.read_answers(sheet, tmp_path / "key.json")
+    (tmp_path / "bad.json").write_text(json.dumps({"version": 0}))
+    with pytest.raises(ValueError, match="not an answer key"):
+        study.read_answers(sheet, tmp_path / "bad.json")
