@@ -24,6 +24,13 @@ parts:
       - file: book/rnn_iterations
       - file: book/rnn_cells
       - file: book/rnn_best
+  - caption: "Results and discussion (thesis sections 6 to 8)"
+    numbered: true
+    chapters:
+      - file: book/results_cost
+      - file: book/results_study
+      - file: book/results_render
+      - file: book/discussion
   - caption: "Back matter"
     chapters:
       - file: book/bibliography
