@@ -50,7 +50,7 @@ def test_run_tests_skips_the_edges_for_every_method():
     assert q["edges missing"]["error"] == pytest.approx(0, abs=1e-6)
     assert q["noisy"]["error"] > 0.02 and q["noisy"]["jitter"] > q["edges missing"]["jitter"]
     assert list(q["noisy"]) == list(results.QUALITY_MEASURES)
-    assert "error" not in run.quality()
+    assert "error" not in run.quality()["noisy"] and "jitter" in run.quality()["noisy"]
 
 
 def test_percent_more_is_the_ratio_minus_one():

@@ -99,3 +99,19 @@ def test_bad_answer_sheets_name_the_file_line_and_pair(tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps({"version": 0}))
     with pytest.raises(ValueError, match="not an answer key"):
         study.read_answers(sheet, tmp_path / "bad.json")
+
+
+def test_sheets_from_spreadsheets_and_repeated_columns(tmp_path):
+    study.export_pairs(_clips(), tmp_path / "s", tmp_path / "key.json")
+    sheet = tmp_path / "s" / "answers.csv"
+    header = next(csv.reader(sheet.open()))
+    sheet.write_bytes(("\ufeff" + ",".join(header) + "\nP1," + ",".join("4" * 6) + "\n").encode())
+    assert len(study.read_answers(sheet, tmp_path / "key.json")) == 6  # a BOM is no problem
+    sheet.write_text(";".join(header) + "\n")
+    with pytest.raises(ValueError, match="with commas between cells"):
+        study.read_answers(sheet, tmp_path / "key.json")
+    sheet.write_text(",".join([*header, header[1]]) + "\n")
+    with pytest.raises(
+        ValueError, match=r"line 1: the columns \['pair_01'\] appear more than once"
+    ):
+        study.read_answers(sheet, tmp_path / "key.json")

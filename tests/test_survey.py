@@ -87,11 +87,23 @@ def test_survey_rejects_bad_answers():
     twice = [SurveyAnswer("P1", "human", "sad", 3, False)] * 2
     with pytest.raises(ValueError, match="rated human/sad twice"):
         evaluate.survey(twice)
-    same = [SurveyAnswer(f"P{i}", "human", "sad", 3, False) for i in range(5)]
-    with pytest.raises(ValueError, match="not all equal"):
-        evaluate.survey(same)
     with pytest.raises(ValueError, match="no answered pair"):
         evaluate.survey([SurveyAnswer("P1", "human", "sad", None, False)])
+
+
+def test_unanimous_and_single_rating_groups_get_limits_not_errors():
+    same = [SurveyAnswer(f"P{i}", "human", "sad", 3, False) for i in range(5)]
+    one = [SurveyAnswer("P9", "beast", "angry", 5, False)]
+    result = evaluate.survey(same + one)
+    sad, angry = result.by_expression["sad"], result.by_expression["angry"]
+    assert list(result.by_expression) == ["angry", "sad"]  # the book's order of expressions
+    assert sad.t == -np.inf and sad.p == 0.0 and sad.verdict() == "RBFN significantly better"
+    assert np.isnan(angry.t) and np.isnan(angry.p) and angry.verdict() == "No significance"
+    assert evaluate.survey(same, alternative="greater").total.p == 1.0
+    neutral = [SurveyAnswer(f"P{i}", "human", "sad", 4, False) for i in range(3)]
+    assert evaluate.survey(neutral).total.verdict() == "No significance"
+    with pytest.raises(ValueError, match="alternative"):
+        evaluate.survey(same, alternative="both")
 
 
 def test_common_frames_skips_rows_any_method_left_out():

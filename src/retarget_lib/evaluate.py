@@ -43,7 +43,7 @@ import numpy as np
 from scipy import stats
 
 from .cost import COST_REGIONS, check_weights, cost, cost_table, marker_distances
-from .markers import BLENDSHAPES
+from .markers import BLENDSHAPES, EXPRESSIONS
 
 __all__ = [
     "COST_REGIONS",
@@ -99,7 +99,9 @@ def plateau_length(weights: np.ndarray) -> np.ndarray:
 
     Section 4.2 of the thesis describes RNN output that "is the same for a
     couple of frames" and then jumps; this measures the first half of that.
-    Continuous estimates (the solve, the RBFN) give runs of about 1 frame.
+    Continuous estimates (the solve, the RBFN) give runs of 1 to 2 frames. A
+    blendshape that stays at 0 for long stretches (as true weights do) has long
+    runs too, so compare estimates of the same sequences, not them with the truth.
     """
     w = check_weights(weights)
     if len(w) < 2:
@@ -169,10 +171,13 @@ class TTest:
     """A one-sample Student's t-test of ratings against a neutral value.
 
     Attributes:
-        mean, sd, n: the ratings' mean, sample standard deviation (ddof 1) and count.
+        mean, sd, n: the ratings' mean, standard deviation and count. :func:`survey`
+            uses the sample sd (divisor ``n - 1``), as a one-sample t-test should;
+            :func:`ttest_from_summary` uses whatever sd it is given.
         mu: the value tested against (4, the middle of a 7-point scale).
-        t: ``(mean - mu) / (sd / sqrt(n))``.
-        p: the one-sided p-value in the direction of ``alternative``.
+        t: ``(mean - mu) / (sd / sqrt(n))``; infinite when every rating is the same
+            and differs from ``mu``, NaN when there are fewer than 2 ratings.
+        p: the one-sided p-value in the direction of ``alternative`` (NaN with ``t``).
         alternative: ``"less"`` (the ratings lean to 1) or ``"greater"`` (to 7).
     """
 
@@ -182,11 +187,11 @@ class TTest:
     mu: float
     t: float
     p: float
-    alternative: str
+    alternative: Literal["less", "greater"]
 
     def verdict(self, alpha: float = 0.05, low: str = "RBFN", high: str = "RNN") -> str:
         """The thesis's wording of the outcome at level ``alpha`` (Table 4's last column)."""
-        if self.p >= alpha:
+        if not self.p < alpha:  # NaN (too few ratings) is no evidence either
             return "No significance"
         return f"{low if self.alternative == 'less' else high} significantly better"
 
@@ -198,10 +203,11 @@ def ttest_from_summary(
     mu: float = 4.0,
     alternative: Literal["less", "greater"] = "less",
 ) -> TTest:
-    """The one-sided one-sample t-test from summary statistics (mean, sample sd, count).
+    """The one-sided one-sample t-test from summary statistics (mean, sd, count).
 
-    This is how Table 4 of the thesis can be checked without its raw answers:
-    ``t = (mean - mu) / (sd / sqrt(n))`` with ``n - 1`` degrees of freedom.
+    ``t = (mean - mu) / (sd / sqrt(n))`` with ``n - 1`` degrees of freedom. A
+    textbook test passes the sample sd; to reproduce a published table pass
+    the sd it printed (the thesis's Table 4 printed population sds, divisor n).
     """
     if alternative not in ("less", "greater"):
         raise ValueError(f"alternative must be 'less' or 'greater', got {alternative!r}")
@@ -265,17 +271,25 @@ class SurveyResult:
     blank: tuple[tuple[str, str, str], ...]
 
     def rows(self) -> dict[str, TTest]:
-        """Every test in Table 4's order: expressions, characters, then ``"total"``."""
+        """Every test in Table 4's layout: the expressions, the characters, then ``"total"``."""
         return {**self.by_expression, **self.by_character, "total": self.total}
 
 
-def _ttest(ratings: Sequence[int], mu: float, alternative: str, group: str) -> TTest:
+def _ttest(ratings: Sequence[int], mu: float, alternative: Literal["less", "greater"]) -> TTest:
+    """The test of one group; a unanimous group or a single rating gets a limit, not an error."""
     x = np.asarray(ratings, dtype=np.float64)
-    if len(x) < 2 or x.std(ddof=1) == 0:
-        raise ValueError(
-            f"survey: group {group!r} needs at least 2 ratings that are not all equal, got {list(x)}"
+    if len(x) < 2:
+        return TTest(
+            float(x.mean()), float("nan"), len(x), mu, float("nan"), float("nan"), alternative
         )
-    return ttest_from_summary(x.mean(), x.std(ddof=1), len(x), mu, alternative)  # type: ignore[arg-type]
+    sd = x.std(ddof=1)
+    if sd > 0:
+        return ttest_from_summary(x.mean(), sd, len(x), mu, alternative)
+    shift = x[0] - mu  # every rating the same: certain if it is off mu, no evidence if it is mu
+    t = 0.0 if shift == 0 else float(np.copysign(np.inf, shift))
+    toward = (t < 0) if alternative == "less" else (t > 0)
+    p = 0.5 if t == 0 else (0.0 if toward else 1.0)
+    return TTest(float(x[0]), 0.0, len(x), mu, t, p, alternative)
 
 
 def survey(
@@ -289,7 +303,10 @@ def survey(
     blanks are set aside (and listed in :attr:`SurveyResult.blank`); each
     expression, each character and all ratings together are tested against
     ``mu`` with a one-sided t-test (``alternative="less"``: is the RBFN better?).
-    Groups appear in the order they first occur in ``answers``.
+    Expressions come in the order of :data:`~retarget_lib.markers.EXPRESSIONS`
+    (others after them), characters in the order they first occur. A group
+    whose ratings are all the same, or that has one rating, gets the limiting
+    test that :class:`TTest` describes rather than an error.
     """
     groups: dict[str, dict[str, list[int]]] = {"expression": {}, "character": {}}
     every: list[int] = []
@@ -313,14 +330,14 @@ def survey(
         every.append(a.rating)
     if not every:
         raise ValueError("survey: no answered pair to analyse")
-    tests = {
-        kind: {name: _ttest(r, mu, alternative, name) for name, r in by.items()}
-        for kind, by in groups.items()
-    }
+    if alternative not in ("less", "greater"):
+        raise ValueError(f"alternative must be 'less' or 'greater', got {alternative!r}")
+    rank = {e: i for i, e in enumerate(EXPRESSIONS)}
+    by_expression = sorted(groups["expression"].items(), key=lambda kv: rank.get(kv[0], len(rank)))
     return SurveyResult(
-        tests["expression"],
-        tests["character"],
-        _ttest(every, mu, alternative, "total"),
+        {name: _ttest(r, mu, alternative) for name, r in by_expression},
+        {name: _ttest(r, mu, alternative) for name, r in groups["character"].items()},
+        _ttest(every, mu, alternative),
         tuple(blank),
     )
 

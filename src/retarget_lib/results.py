@@ -143,16 +143,15 @@ class TestRun:
                 "error": lambda e, w: evaluate.weight_error(w, truth[e][self.keep[e]]).mean(),
                 **measures,
             }
-        lengths = [int(k.sum()) for k in self.keep.values()]
-        return {
-            m: {
-                name: float(
-                    np.average([fn(e, w) for e, w in self.kept(m).items()], weights=lengths)
-                )
+        out = {}
+        for m in self.weights:
+            seqs = self.kept(m)
+            lengths = [len(w) for w in seqs.values()]
+            out[m] = {
+                name: float(np.average([fn(e, w) for e, w in seqs.items()], weights=lengths))
                 for name, fn in measures.items()
             }
-            for m in self.weights
-        }
+        return out
 
 
 def run_tests(

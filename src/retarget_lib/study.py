@@ -64,7 +64,7 @@ def export_pairs(
         The paths written into ``folder``.
     """
     out, key_file = Path(folder).resolve(), Path(key_path).resolve()
-    if out == key_file.parent or out in key_file.parents:
+    if out in key_file.parents:
         raise ValueError(
             f"export_pairs: the answer key {key_file} must be kept apart from the participants' "
             f"folder {out}; give a key_path outside it"
@@ -138,14 +138,20 @@ def read_answers(
     pairs = read_key(key_path)
     if any(rnn not in (p["option_1"], p["option_2"]) for p in pairs.values()):
         raise ValueError(f"{key_path}: method {rnn!r} is not in every pair of the key")
-    with path.open(newline="") as f:
+    with path.open(newline="", encoding="utf-8-sig") as f:  # -sig: spreadsheets often add a BOM
         rows = list(csv.reader(f))
-    if not rows or not rows[0] or rows[0][0] != "participant":
-        raise ValueError(f"{path}, line 1: expected the header 'participant,pair_01,...'")
-    header = rows[0][1:]
+    if not rows or not rows[0] or rows[0][0].strip() != "participant":
+        raise ValueError(
+            f"{path}, line 1: expected the header 'participant,pair_01,...' with commas "
+            f"between cells, got {(rows[0] if rows else [])[:3]}"
+        )
+    header = [h.strip() for h in rows[0][1:]]
     unknown = [h for h in header if h not in pairs]
     if unknown:
         raise ValueError(f"{path}, line 1: pairs {unknown} are not in the key {key_path}")
+    repeated = sorted({h for h in header if header.count(h) > 1})
+    if repeated:
+        raise ValueError(f"{path}, line 1: the columns {repeated} appear more than once")
     answers, seen = [], set()
     for line, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):

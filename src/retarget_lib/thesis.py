@@ -71,7 +71,8 @@ TABLE_3: dict[str, dict[str, tuple[float, ...]]] = {
     },
 }
 """Table 3 (section 6.1): test cost per method, region and expression (angry, frustrated,
-happy, neutral, sad), with the sequences' first and last frames skipped for both methods."""
+happy, neutral, sad); the thesis says the sequences' first and last frames were skipped
+for both methods."""
 
 SECTION_6_1_RANGES: dict[str, tuple[tuple[str, float], tuple[str, float]]] = {
     "eyes": (("sad", 3.7), ("angry", 31.6)),
@@ -94,7 +95,8 @@ TABLE_4: dict[str, tuple[float, float, int, float, str]] = {
     "total": (3.439655172, 1.371123332, 464, -8.803144619, "RBFN significantly better"),
 }
 """Table 4 (section 6.2): (mean, standard deviation, n, T, outcome at p = 5 %) of the survey's
-ratings, 7 = the RNN a lot better, per expression, per character and in total."""
+ratings, 7 = the RNN a lot better, per expression, per character and in total. The
+standard deviations are population ones (divisor n), as the user-study chapter shows."""
 
 SURVEY_PARTICIPANTS = 31
 """People who filled in the survey of section 6.2 (15 comparisons each; one left one blank)."""
