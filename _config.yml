@@ -47,3 +47,21 @@ sphinx:
     # Markdown that code cells display (tables from retarget_lib.report) is
     # parsed as MyST, so pipe tables render as tables.
     nb_render_markdown_format: myst
+
+# Where the book's source lives: this one setting drives the repository button
+# and the Binder and Colab launch buttons of every chapter. Point it at your
+# own fork (and push the fork) before publishing the book.
+repository:
+  url: https://github.com/retarget-lib/facial-retargeting-book
+  path_to_book: ""
+  branch: main
+
+html:
+  use_repository_button: true
+  use_issues_button: false
+  use_edit_page_button: false
+
+launch_buttons:
+  notebook_interface: jupyterlab
+  binderhub_url: "https://mybinder.org"
+  colab_url: "https://colab.research.google.com"

@@ -33,4 +33,5 @@ parts:
       - file: book/discussion
   - caption: "Back matter"
     chapters:
+      - file: book/teachers
       - file: book/bibliography

@@ -53,3 +53,4 @@ dependencies:
       - nbval>=0.11
       - hypothesis>=6.100
       - ruff>=0.6
+      - playwright>=1.45

@@ -17,7 +17,11 @@
 #     when missing; where apt cannot run, a message says what to install and
 #     rendering falls back to EGL on Mesa (llvmpipe) if that is present.
 #  5. A smoke test that renders one frame offscreen and says which platform did.
+#  6. With --browser (scripts/test.sh passes it): Debian's chromium, which the
+#     browser test drives through Playwright, installed through apt when missing.
 set -euo pipefail
+BROWSER=0
+[ "${1:-}" = "--browser" ] && BROWSER=1
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${RETARGET_VENV:-$ROOT/.venv}
@@ -104,3 +108,9 @@ fi
 
 # --- 5. Smoke test of the renderer --------------------------------------------
 "$VENV/bin/python" -m retarget_lib.render --check >&2
+
+# --- 6. Chromium for the browser test -------------------------------------------
+if [ "$BROWSER" -eq 1 ] && [ -z "${RETARGET_CHROMIUM:-}" ] && ! command -v chromium >/dev/null 2>&1; then
+    say "installing Debian's chromium for the browser test (tests/browser)"
+    apt_install chromium || say "could not run apt-get as root: install chromium (sudo apt-get install chromium) or set RETARGET_CHROMIUM"
+fi
