@@ -86,12 +86,15 @@ def test_jupyter_book_is_version_1_and_config_files_exist():
 
 def test_every_toc_chapter_exists_and_chapters_are_notebooks():
     toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
-    files = [toc["root"]] + [c["file"] for p in toc["parts"] for c in p["chapters"]]
-    for f in files:
+    files = [(toc["root"], "")] + [
+        (c["file"], p["caption"]) for p in toc["parts"] for c in p["chapters"]
+    ]
+    assert any(part == "Back matter" for _, part in files)
+    for f, part in files:
         found = [ext for ext in (".ipynb", ".md") if (ROOT / f"{f}{ext}").is_file()]
         assert found, f"{f} listed in _toc.yml is missing"
-        # Only back matter (the bibliography) may be plain Markdown; chapters execute.
-        assert found == [".ipynb"] or f.endswith("bibliography"), f"{f} must be a notebook"
+        # Only back matter (teachers' page, bibliography) may be plain Markdown; chapters execute.
+        assert found == [".ipynb"] or part == "Back matter", f"{f} must be a notebook"
 
 
 def test_ci_runs_the_readme_test_command():
