@@ -2,7 +2,7 @@
 
     python scripts/chapter_times.py [_build/nbval-junit.xml]
 
-Prints one Markdown table row per chapter (the teachers' page quotes them).
+Prints a Markdown table, one row per chapter (the teachers' page quotes it).
 """
 
 from __future__ import annotations
@@ -36,6 +36,8 @@ def main(argv: list[str]) -> int:
     times = chapter_seconds(report)
     if not times:
         raise SystemExit(f"{report}: no notebook cells in the report")
+    print("| chapter | seconds |")
+    print("|:--|--:|")
     for name, s in times.items():
         print(f"| {Path(name).stem} | {s:.0f} |")
     print(f"| all {len(times)} chapters | {sum(times.values()):.0f} |")
