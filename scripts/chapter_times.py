@@ -1,8 +1,9 @@
 """Seconds each chapter took under nbval, from the JUnit report scripts/test.sh writes.
 
-    python scripts/chapter_times.py [_build/nbval-junit.xml]
+    python scripts/chapter_times.py [REPORT ...]     # default: _build/nbval-junit.xml
 
-Prints a Markdown table, one row per chapter (the teachers' page quotes it).
+Prints a Markdown table, one row per chapter and one column per report (the
+teachers' page quotes it, for a warm and an empty cache).
 """
 
 from __future__ import annotations
@@ -32,15 +33,18 @@ def chapter_seconds(report: Path) -> dict[str, float]:
 
 
 def main(argv: list[str]) -> int:
-    report = Path(argv[0]) if argv else ROOT / "_build" / "nbval-junit.xml"
-    times = chapter_seconds(report)
-    if not times:
-        raise SystemExit(f"{report}: no notebook cells in the report")
-    print("| chapter | seconds |")
-    print("|:--|--:|")
-    for name, s in times.items():
-        print(f"| {Path(name).stem} | {s:.0f} |")
-    print(f"| all {len(times)} chapters | {sum(times.values()):.0f} |")
+    reports = [Path(a) for a in argv] or [ROOT / "_build" / "nbval-junit.xml"]
+    columns = [chapter_seconds(r) for r in reports]
+    for report, times in zip(reports, columns, strict=True):
+        if not times:
+            raise SystemExit(f"{report}: no notebook cells in the report")
+    print("| chapter | " + " | ".join(f"seconds ({r.name})" for r in reports) + " |")
+    print("|:--|" + "--:|" * len(reports))
+    for name in columns[0]:
+        cells = " | ".join(f"{c[name]:.0f}" if name in c else "–" for c in columns)
+        print(f"| {Path(name).stem} | {cells} |")
+    totals = " | ".join(f"{sum(c.values()):.0f}" for c in columns)
+    print(f"| all chapters | {totals} |")
     return 0
 
 
