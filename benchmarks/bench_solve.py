@@ -25,29 +25,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--frames", type=int, default=100_000)
     parser.add_argument("--baseline-frames", type=int, default=2_000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     root = data.session_root()
     calibration, poses = synth.load_calibration(root)
     rig = Rig.from_calibration(clean(calibration)[0], poses)
     faces = np.concatenate([clean(d.mocap)[0].face for d in data.book_session()])
     frames = faces[: args.frames]
-    times = []
-    for _ in range(args.repeats):
+    pick = np.random.default_rng(0).choice(len(frames), args.baseline_frames, replace=False)
+    offsets = frames[pick].reshape(len(pick), -1) - rig.neutral.reshape(-1)
+    # The two are timed in turn, each repeat one full solve and one slice of
+    # the baseline, so that a slower spell of the machine hits both alike.
+    ours_times, per_frame_times, ref = [], [], []
+    for part in np.array_split(np.arange(len(pick)), args.repeats):
         t0 = time.perf_counter()
         weights = solve(frames, rig, "exact")
-        times.append(time.perf_counter() - t0)
-    ours = min(times)
+        ours_times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ref += [lsq_linear(rig.basis, offsets[i], bounds=(0, 1), method="bvls").x for i in part]
+        per_frame_times.append((time.perf_counter() - t0) / len(part))
+    ref = np.array(ref)
+    ours, per_frame = min(ours_times), min(per_frame_times)
+    baseline = per_frame * len(frames)
+    ratios = np.array(per_frame_times) * len(frames) / np.array(ours_times)
     t0 = time.perf_counter()
     climbed = solve(frames, rig, "hill_climb")
     climb_time = time.perf_counter() - t0
-
-    pick = np.random.default_rng(0).choice(len(frames), args.baseline_frames, replace=False)
-    offsets = frames[pick].reshape(len(pick), -1) - rig.neutral.reshape(-1)
-    t0 = time.perf_counter()
-    ref = np.array([lsq_linear(rig.basis, b, bounds=(0, 1), method="bvls").x for b in offsets])
-    per_frame = (time.perf_counter() - t0) / len(pick)
-    baseline = per_frame * len(frames)
     excess = (
         fit_cost(frames[pick], rig, weights[pick]) - fit_cost(frames[pick], rig, ref)
     ) / np.maximum(fit_cost(frames[pick], rig, ref), 1e-300)
@@ -55,9 +58,10 @@ def main() -> None:
     print(f"solve exact {len(frames)} frames: {ours:.2f} s (target <= 2 s, best of {args.repeats})")
     print(
         f"lsq_linear bvls frame by frame: {1e3 * per_frame:.3f} ms a frame "
-        f"(timed on {len(pick)} frames), {baseline:.0f} s for {len(frames)}"
+        f"(best of {args.repeats} slices of {len(pick)} frames), {baseline:.0f} s for {len(frames)}"
     )
-    print(f"speed-up over lsq_linear: {baseline / ours:.0f}x (target >= 100x)")
+    print(f"speed-up over lsq_linear: {baseline / ours:.0f}x (target >= 100x; best against best)")
+    print(f"  repeat by repeat: {', '.join(f'{r:.0f}x' for r in ratios)}")
     print(f"largest relative cost above bvls on those frames: {excess.max():.1e} (target <= 1e-9)")
     gap = np.median(fit_cost(frames, rig, climbed) / fit_cost(frames, rig, weights) - 1)
     print(f"hill climber: {climb_time:.2f} s; median cost {100 * gap:.2f} % above the optimum")

@@ -88,6 +88,25 @@ def test_long_sequences_use_the_warm_start_and_stay_exact():
     )
 
 
+def test_monotone_fallback_reaches_the_optimum_from_any_feasible_start():
+    # The few frames on which the primal-dual rounds cycle finish with the
+    # monotone active-set method; it must get there from wherever they stopped.
+    from retarget_lib import solve as solve_module
+
+    rig = _rig(12)
+    frames = _frames(rig, 200, 13)
+    ((rows, gram, c, _),) = solve_module._normal_equations(*solve_module._check(frames, rig), rig)
+    start = np.random.default_rng(14).random(c.shape)
+    w, left = solve_module._primal_active_set(
+        gram, c, start, 1e-9, 200, solve_module._Inverses(gram)
+    )
+    assert not left.any()
+    ref = np.array([_bvls(rig, f) for f in frames[rows]])
+    assert np.all(
+        fit_cost(frames[rows], rig, w) <= fit_cost(frames[rows], rig, ref) * (1 + 1e-9) + 1e-12
+    )
+
+
 def test_missing_coordinates_are_left_out_of_that_frame():
     rig = _rig(8)
     frames = _frames(rig, 40, 9)

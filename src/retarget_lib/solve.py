@@ -29,11 +29,14 @@ Two methods:
     method: guess which weights sit at 0, which at 1 and which are free; solve
     the free ones exactly with the others fixed; move weights between the sets
     where the optimality (KKT) conditions fail; repeat until nothing moves.
-    Frames that share their sets of bound weights are solved together with
-    one small matrix factorisation. Any frame that does not settle (this has
-    not been seen, but the method gives no guarantee) or whose sub-problem is
-    singular is handed to ``scipy.optimize.lsq_linear(method="bvls")``, so
-    the answer is always the optimum.
+    Each distinct pair of sets costs one inverse of ``G`` restricted to its
+    free weights, kept for every later frame and round that meets it. The
+    few frames on which the primal-dual rounds cycle are finished by the
+    classic monotone active-set method. Any frame that still does not settle
+    (this has not been seen, but the methods give no guarantee) or whose
+    sub-problem is singular is handed to
+    ``scipy.optimize.lsq_linear(method="bvls")``, so the answer is always
+    the optimum.
 
 Missing coordinates (NaN) are left out of the fit of their frame: such frames
 get their own ``G`` and ``c`` built from the coordinates that are there.
@@ -51,89 +54,102 @@ HILL_CLIMB_START = 0.1
 """First step of the hill climber (weight units)."""
 HILL_CLIMB_STOP = 1e-3
 """The hill climber stops once its step would fall below this."""
-_PDAS_ROUNDS = 8  # primal-dual rounds before the monotone method takes over
+_PDAS_ROUNDS = 12  # primal-dual rounds before the monotone method takes over
 _ACTIVE_SET_STEPS = 200
-_CHUNK = 8192  # rows per batched product in _solve_sets
+_EDGE = 1e-12  # a weight this close to a bound (after a Newton step) is held at it
+_CHUNK = 4096  # rows per gathered block in _solve_sets
 
 
-def _check(frames: np.ndarray, rig: Rig) -> np.ndarray:
+def _check(frames: np.ndarray, rig: Rig) -> tuple[np.ndarray, np.ndarray]:
+    """``frames`` as float64 ``(T, 53, 3)`` and the rows that miss a coordinate; errors name the problem."""
     frames = np.asarray(frames, dtype=np.float64)
     if frames.ndim != 3 or frames.shape[1:] != (N_FACE, 3):
         hint = " (use mocap.face for the 53 face markers)" if frames.shape[1:2] == (55,) else ""
         raise ValueError(
             f"solve: frames must have shape (T, {N_FACE}, 3), got {frames.shape}{hint}"
         )
-    empty = np.isnan(frames).reshape(len(frames), -1).all(axis=1)
+    gaps = np.flatnonzero(np.isnan(frames.reshape(len(frames), -1).sum(axis=1)))
+    empty = np.isnan(frames[gaps]).all(axis=(1, 2))
     if empty.any():
         raise ValueError(
-            f"solve: frame {int(np.flatnonzero(empty)[0])} has no known coordinate; nothing to fit"
+            f"solve: frame {int(gaps[np.flatnonzero(empty)[0]])} has no known coordinate; "
+            "nothing to fit"
         )
-    return frames
+    return frames, gaps
 
 
 def _normal_equations(
-    frames: np.ndarray, rig: Rig
-) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray]], np.ndarray, np.ndarray]:
+    frames: np.ndarray, gaps: np.ndarray, rig: Rig
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Group frames by their pattern of known coordinates and build ``G`` and ``c`` for each group.
 
-    Returns a list of ``(rows, G, C)`` (frame indices, ``(14, 14)``, ``(n, 14)``),
-    the basis ``A`` and the offsets ``b`` ``(T, 159)`` with NaN kept.
+    ``gaps`` are the frames that miss a coordinate (:func:`_check`). Returns
+    a list of ``(rows, G, C, known)``: frame indices, ``(14, 14)``, ``(n, 14)``
+    and the mask of known coordinates ``(159,)`` the group shares.
     """
     a = rig.basis
-    b = frames.reshape(len(frames), -1) - rig.neutral.reshape(-1)
-    known = ~np.isnan(b)
-    if known.all():
-        return [(np.arange(len(b)), a.T @ a, b @ a)], a, b
-    patterns, inverse = np.unique(known, axis=0, return_inverse=True)
+    flat = frames.reshape(len(frames), -1)
+    neutral = rig.neutral.reshape(-1)
+    complete = np.setdiff1d(np.arange(len(flat)), gaps, assume_unique=True)
     groups = []
+    if len(complete):
+        c = (flat if len(gaps) == 0 else flat[complete]) @ a - neutral @ a
+        groups.append((complete, a.T @ a, c, np.ones(len(neutral), dtype=bool)))
+    if len(gaps) == 0:
+        return groups
+    known = ~np.isnan(flat[gaps])
+    patterns, inverse = np.unique(known, axis=0, return_inverse=True)
     for p, mask in enumerate(patterns):
-        rows = np.flatnonzero(inverse.ravel() == p)
+        rows = gaps[inverse.ravel() == p]
         ak = a[mask]
-        groups.append((rows, ak.T @ ak, b[np.ix_(rows, np.flatnonzero(mask))] @ ak))
-    return groups, a, b
-
-
-def _kkt_fails(w: np.ndarray, g: np.ndarray, tol: float) -> np.ndarray:
-    """Per row: does ``w`` break the optimality (KKT) conditions on the box [0, 1]?
-
-    A weight must lie in the box; one strictly inside needs a zero gradient
-    ``g = G w - c``, one at 0 a gradient >= 0, one at 1 a gradient <= 0
-    (all up to ``tol``).
-    """
-    outside = (w < -1e-12) | (w > 1.0 + 1e-12)
-    at_low, at_high = np.abs(w) <= 1e-12, np.abs(w - 1.0) <= 1e-12
-    inside = ~(at_low | at_high | outside)
-    dual = (inside & (np.abs(g) > tol)) | (at_low & (g < -tol)) | (at_high & (g > tol))
-    return (outside | dual).any(axis=1)
-
-
-def _masked_systems(gram: np.ndarray, free: np.ndarray) -> np.ndarray:
-    """``(u, k, k)``: ``G`` restricted to each row's free weights, identity on the fixed ones."""
-    k = gram.shape[0]
-    system = np.where(free[:, :, None] & free[:, None, :], gram, 0.0)
-    return system + np.eye(k) * (~free)[:, :, None]
+        groups.append((rows, ak.T @ ak, (flat[np.ix_(rows, mask)] - neutral[mask]) @ ak, mask))
+    return groups
 
 
 class _Inverses:
-    """Inverses of the masked systems of one ``G``, one per pair of sets, kept across rounds.
+    """Inverses of ``G`` restricted to the free weights, one per pair of sets, kept across rounds.
 
-    ``table[i]`` is the inverse for the pair of sets registered as ``i`` (zeros,
-    with ``singular[i]`` set, when that sub-problem is singular).
+    A pair of sets (the weights held at 0, those held at 1) is known by its
+    key (:func:`_set_keys`); ``keys`` holds the registered ones in sorted
+    order with the slot of each. An inverse is stored compactly, only the
+    block of its ``m`` free weights, in ``blocks[m][slot]``; ``index[m][slot]``
+    holds those weights' positions and ``singular[m][slot]`` marks a
+    singular sub-problem (stored as zeros).
     """
 
     def __init__(self, gram: np.ndarray) -> None:
         k = len(gram)
         self.gram = gram
-        self.index: dict[int, int] = {}
-        self.table = np.zeros((0, k, k))
-        self.singular = np.zeros(0, dtype=bool)
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.slots = np.zeros(0, dtype=np.intp)
+        self.blocks = [np.zeros((0, m, m)) for m in range(k + 1)]
+        self.index = [np.zeros((0, m), dtype=np.intp) for m in range(k + 1)]
+        self.singular = [np.zeros(0, dtype=bool) for _ in range(k + 1)]
+        self.used = [0] * (k + 1)
 
-    def lookup(self, keys: list[int], free: np.ndarray) -> np.ndarray:
-        """Table rows for ``keys`` (with their ``free`` masks), inverting the new ones in one batch."""
-        new = [u for u, key in enumerate(keys) if key not in self.index]
-        if new:
-            systems = _masked_systems(self.gram, free[new])
-            bad = np.zeros(len(new), dtype=bool)
+    def _store(self, m: int, inverses: np.ndarray, index: np.ndarray, bad: np.ndarray) -> int:
+        """Append ``inverses`` of size ``m`` (growing the store geometrically); returns the first slot."""
+        first, need = self.used[m], self.used[m] + len(inverses)
+        if need > len(self.blocks[m]):
+            grow = max(need, 2 * len(self.blocks[m]), 64)
+            self.blocks[m] = np.resize(self.blocks[m], (grow, m, m))
+            self.index[m] = np.resize(self.index[m], (grow, m))
+            self.singular[m] = np.resize(self.singular[m], grow)
+        self.blocks[m][first:need] = inverses
+        self.index[m][first:need] = index
+        self.singular[m][first:need] = bad
+        self.used[m] = need
+        return first
+
+    def _register(self, keys: np.ndarray, free: np.ndarray) -> None:
+        """Invert the free blocks of new ``keys`` (distinct), batched by their size."""
+        sizes = free.sum(axis=1)
+        slots = np.empty(len(keys), dtype=np.intp)
+        for m in np.unique(sizes).tolist():
+            these = np.flatnonzero(sizes == m)
+            index = np.nonzero(free[these])[1].reshape(len(these), m)
+            systems = self.gram[index[:, :, None], index[:, None, :]]
+            bad = np.zeros(len(these), dtype=bool)
             try:
                 inverses = np.linalg.inv(systems)
             except np.linalg.LinAlgError:
@@ -143,35 +159,77 @@ class _Inverses:
                         inverses[j] = np.linalg.inv(system)
                     except np.linalg.LinAlgError:
                         bad[j] = True
-            first = len(self.table)
-            self.table = np.concatenate([self.table, inverses])
-            self.singular = np.concatenate([self.singular, bad])
-            self.index.update((keys[u], first + j) for j, u in enumerate(new))
-        return np.array([self.index[key] for key in keys], dtype=np.intp)
+            slots[these] = self._store(m, inverses, index, bad) + np.arange(len(these))
+        keys, slots = np.concatenate([self.keys, keys]), np.concatenate([self.slots, slots])
+        order = np.argsort(keys)
+        self.keys, self.slots = keys[order], slots[order]
+
+    def lookup(self, keys: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """The slot of each of the distinct ``keys`` (with its ``free`` mask); new ones are inverted."""
+        at = np.searchsorted(self.keys, keys)
+        known = at < len(self.keys)
+        known[known] = self.keys[at[known]] == keys[known]
+        if not known.all():
+            self._register(keys[~known], free[~known])
+            at = np.searchsorted(self.keys, keys)
+        return self.slots[at]
+
+
+def _set_keys(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """One integer per row naming its pair of sets, in order of the number ``m`` of free weights.
+
+    Weight ``j`` adds ``3^j`` when held at 0 and ``2 * 3^j`` when held at 1,
+    and the row adds ``m * 3^k``, so that sorting the keys groups the rows by
+    ``m`` (computed as one product per set; exact in float64, below 2^27).
+    """
+    k = low.shape[1]
+    base, top = 3.0 ** np.arange(k), 3.0**k
+    return (low @ (base - top) + high @ (2.0 * base - top) + k * top).astype(np.int64)
 
 
 def _solve_sets(
-    c: np.ndarray, low: np.ndarray, high: np.ndarray, inverses: _Inverses
+    c: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    inverses: _Inverses,
+    keys: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Solve every row with its low/high weights fixed and the rest free.
 
-    Each distinct pair of sets needs one inverse of its masked system
-    (:class:`_Inverses` keeps them); every row is then one small product.
+    Each distinct pair of sets needs one inverse of its free block
+    (:class:`_Inverses` keeps them); every row is then one small product,
+    done in batches of rows with the same number of free weights.
+    ``keys`` are the rows' :func:`_set_keys` where the caller has them.
     Returns the weights and a mask of rows whose free sub-problem was singular.
     """
     n, k = c.shape
-    fixed = np.where(high, 1.0, 0.0)
-    free = ~(low | high)
-    rhs = np.where(free, c - fixed @ inverses.gram, 0.0)  # weights fixed at 1 move to the right
-    bits = 1 << np.arange(k, dtype=np.int64)
-    keys = (low.astype(np.int64) @ bits) | ((high.astype(np.int64) @ bits) << k)
-    unique, first, group = np.unique(keys, return_index=True, return_inverse=True)
-    rows_of = inverses.lookup(unique.tolist(), free[first])[group.ravel()]
-    solved = np.empty((n, k))
-    for lo in range(0, n, _CHUNK):  # chunks keep the gathered inverses small
-        part = slice(lo, lo + _CHUNK)
-        solved[part] = np.matmul(rhs[part][:, None, :], inverses.table[rows_of[part]])[:, 0]
-    return np.where(free, solved, fixed), inverses.singular[rows_of]
+    solved = high.astype(np.float64)  # the fixed weights; the free ones are filled in below
+    rhs = c
+    pinned = np.flatnonzero(high.any(axis=1))
+    if len(pinned):  # weights fixed at 1 move to the right-hand side
+        rhs = c.copy()
+        rhs[pinned] -= solved[pinned] @ inverses.gram
+    keys = _set_keys(low, high) if keys is None else keys
+    order = np.argsort(keys)  # rows grouped by their number of free weights, then by sets
+    ordered = keys[order]
+    starts = np.flatnonzero(np.concatenate([[True], ordered[1:] != ordered[:-1]]))
+    first = order[starts]
+    slots = np.repeat(
+        inverses.lookup(ordered[starts], ~(low[first] | high[first])), np.diff(starts, append=n)
+    )
+    ends = np.searchsorted(
+        ordered, np.arange(k + 2) * 3**k
+    )  # rows with m free: ends[m]:ends[m + 1]
+    singular = np.zeros(n, dtype=bool)
+    for m in range(1, k + 1):
+        for lo in range(ends[m], ends[m + 1], _CHUNK):  # chunks keep the gathered blocks small
+            at = slice(lo, min(lo + _CHUNK, ends[m + 1]))
+            part, slot = order[at], slots[at]
+            singular[part] = inverses.singular[m][slot]
+            flat = (part[:, None] * k + inverses.index[m][slot]).ravel()  # the free entries
+            right = rhs.ravel()[flat].reshape(-1, m)
+            solved.ravel()[flat] = np.einsum("ni,nij->nj", right, inverses.blocks[m][slot]).ravel()
+    return solved, singular
 
 
 def _primal_active_set(
@@ -259,31 +317,26 @@ def _box_qp_exact(
             guess = np.clip(np.linalg.solve(gram, c.T).T, 0.0, 1.0)
         except np.linalg.LinAlgError:
             guess = np.zeros((n, k))
-    low, high = guess <= 0.0, guess >= 1.0
-    w, singular = _solve_sets(c, low, high, inverses)
-    unsettled = singular.copy()
-    pending = np.flatnonzero(~singular)
-    for _ in range(_PDAS_ROUNDS):
-        wp = w[pending]
-        g = wp @ gram - c[pending]
-        bad = _kkt_fails(wp, g, tol)
-        pending, g, wp = pending[bad], g[bad], wp[bad]
-        if len(pending) == 0:
+    w = np.empty((n, k))
+    unsettled = np.zeros(n, dtype=bool)
+    # The state of the rows not yet settled, kept compact: their row numbers and sets.
+    todo, ct, low, high = np.arange(n), c, guess <= 0.0, guess >= 1.0
+    keys = _set_keys(low, high)
+    for round_ in range(_PDAS_ROUNDS + 1):
+        wt, singular = _solve_sets(ct, low, high, inverses, keys)
+        w[todo] = wt  # the settled rows' answer; the others' start for the monotone method
+        unsettled[todo[singular]] = True
+        # A projected Newton step per coordinate gives the next sets. Sets that
+        # stay the same are the optimality (KKT) conditions: free weights inside
+        # the box, those at 0 with a gradient >= 0, those at 1 with one <= 0.
+        z = wt - (wt @ gram - ct) / diag
+        new_low, new_high = z <= _EDGE, z >= 1.0 - _EDGE
+        new_keys = _set_keys(new_low, new_high)
+        bad = (new_keys != keys) & ~singular
+        if round_ == _PDAS_ROUNDS or not bad.any():
+            unsettled[todo[bad]] = True  # the rows on which the rounds cycle
             break
-        # A projected Newton step per coordinate decides the next sets.
-        z = wp - g / diag
-        new_low, new_high = z <= 0.0, z >= 1.0
-        # sets that repeat yet still fail: leave those rows to the monotone method
-        same = (new_low == low[pending]).all(axis=1) & (new_high == high[pending]).all(axis=1)
-        unsettled[pending[same]] = True
-        pending, new_low, new_high = pending[~same], new_low[~same], new_high[~same]
-        low[pending], high[pending] = new_low, new_high
-        solved, singular = _solve_sets(c[pending], new_low, new_high, inverses)
-        w[pending] = solved
-        unsettled[pending[singular]] = True
-        pending = pending[~singular]
-    else:
-        unsettled[pending] = True
+        todo, ct, low, high, keys = todo[bad], ct[bad], new_low[bad], new_high[bad], new_keys[bad]
     rest = np.flatnonzero(unsettled)
     if len(rest):
         w[rest], left = _primal_active_set(gram, c[rest], w[rest], tol, _ACTIVE_SET_STEPS, inverses)
@@ -293,20 +346,23 @@ def _box_qp_exact(
 
 
 def _exact_with_warm_start(
-    gram: np.ndarray, c: np.ndarray, stride: int = 8
+    gram: np.ndarray, c: np.ndarray, stride: int = 8, inverses: _Inverses | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_box_qp_exact` for a sequence of frames, warm-started from a subsample.
 
-    Neighbouring frames of a performance mostly hold the same weights at 0
-    and at 1, so every ``stride``-th frame is solved first and its sets seed
-    the frames around it; most then settle in the first round.
+    Every ``stride``-th frame is solved first (recursively, warm-started the
+    same way) and its sets of weights at 0 and at 1 seed the frames around
+    it. Near-zero weights flicker from frame to frame, so on the synthetic
+    session only about a quarter of the frames settle in the first round
+    from a neighbour's sets, but that is far more than the fraction under
+    1 % that settle from the clipped unconstrained solution.
     """
     n = len(c)
+    inverses = _Inverses(gram) if inverses is None else inverses
     if n < 4 * stride:
-        return _box_qp_exact(gram, c)
+        return _box_qp_exact(gram, c, inverses=inverses)
     pick = np.arange(0, n, stride)
-    inverses = _Inverses(gram)
-    seed, _ = _box_qp_exact(gram, c[pick], inverses=inverses)  # a guess: unsettled rows do no harm
+    seed, _ = _exact_with_warm_start(gram, c[pick], stride, inverses)  # unsettled rows do no harm
     nearest = np.minimum(np.round(np.arange(n) / stride).astype(np.intp), len(pick) - 1)
     return _box_qp_exact(gram, c, guess=seed[nearest], inverses=inverses)
 
@@ -340,10 +396,10 @@ def _hill_climb(gram: np.ndarray, c: np.ndarray, start: float, stop: float) -> n
     return np.clip(w, 0.0, 1.0)
 
 
-def _reference(a: np.ndarray, b_row: np.ndarray) -> np.ndarray:
-    """One frame by ``scipy.optimize.lsq_linear`` (BVLS), leaving out missing coordinates."""
-    known = ~np.isnan(b_row)
-    return lsq_linear(a[known], b_row[known], bounds=(0.0, 1.0), method="bvls").x
+def _reference(frame: np.ndarray, rig: Rig, known: np.ndarray) -> np.ndarray:
+    """One frame by ``scipy.optimize.lsq_linear`` (BVLS) on its ``known`` coordinates."""
+    b = (frame.reshape(-1) - rig.neutral.reshape(-1))[known]
+    return lsq_linear(rig.basis[known], b, bounds=(0.0, 1.0), method="bvls").x
 
 
 def solve(
@@ -367,22 +423,21 @@ def solve(
         raise ValueError(f"solve: method must be one of {METHODS}, got {method!r}")
     if method == "hill_climb" and not 0 < stop <= start <= 1:
         raise ValueError(f"solve: need 0 < stop <= start <= 1, got start={start}, stop={stop}")
-    frames = _check(frames, rig)
-    groups, a, b = _normal_equations(frames, rig)
-    weights = np.empty((len(frames), a.shape[1]))
-    for rows, gram, c in groups:
+    frames, gaps = _check(frames, rig)
+    weights = np.empty((len(frames), rig.basis.shape[1]))
+    for rows, gram, c, known in _normal_equations(frames, gaps, rig):
         if method == "hill_climb":
             weights[rows] = _hill_climb(gram, c, start, stop)
             continue
         w, unsettled = _exact_with_warm_start(gram, c)
         for i in np.flatnonzero(unsettled):
-            w[i] = _reference(a, b[rows[i]])
+            w[i] = _reference(frames[rows[i]], rig, known)
         weights[rows] = w
     return weights
 
 
 def fit_cost(frames: np.ndarray, rig: Rig, weights: np.ndarray) -> np.ndarray:
     """``(T,)`` squared marker error ``E(w)`` (mm^2) of each frame's fit, missing coordinates left out."""
-    frames = _check(frames, rig)
+    frames, _ = _check(frames, rig)
     residual = frames - rig.reconstruct(weights)
     return np.nansum(residual.reshape(len(frames), -1) ** 2, axis=1)
