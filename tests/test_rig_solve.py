@@ -74,6 +74,14 @@ def test_exact_recovers_weights_of_noise_free_frames():
     np.testing.assert_allclose(solve(rig.reconstruct(w), rig), w, atol=1e-8)
 
 
+def test_short_sequences_with_every_weight_inside_the_box_are_recovered():
+    # Fewer frames than the warm start needs: the first sets come from the
+    # clipped unconstrained solution, all weights free.
+    rig = _rig(15, correlated=False)
+    w = np.random.default_rng(16).uniform(0.05, 0.95, size=(30, 14))
+    np.testing.assert_allclose(solve(rig.reconstruct(w), rig), w, atol=1e-8)
+
+
 def test_long_sequences_use_the_warm_start_and_stay_exact():
     rig = _rig(6)
     t = np.arange(3000) / 120.0

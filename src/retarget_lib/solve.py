@@ -203,8 +203,9 @@ def _solve_sets(
     Returns the weights and a mask of rows whose free sub-problem was singular.
     """
     n, k = c.shape
-    solved = high.astype(np.float64)  # the fixed weights; the free ones are filled in below
-    rhs = c
+    # the fixed weights, the free ones filled in below (C order: written through ravel())
+    solved = np.ascontiguousarray(high, dtype=np.float64)
+    rhs = np.ascontiguousarray(c)
     pinned = np.flatnonzero(high.any(axis=1))
     if len(pinned):  # weights fixed at 1 move to the right-hand side
         rhs = c.copy()
