@@ -63,6 +63,10 @@ def test_cost_rejects_mismatched_or_missing_input():
     holes[3, 7, 0] = np.nan
     with pytest.raises(ValueError, match=r"1 frames \(first: 3\); clean"):
         evaluate.cost(w, holes, rig)
+    unanswered = w.copy()
+    unanswered[[1, 4]] = np.nan  # an RNN gives no answer at a sequence's edges
+    with pytest.raises(ValueError, match=r"weights has NaN .* 2 frames \(first: 1\); keep"):
+        evaluate.cost(unanswered, frames, rig)
     with pytest.raises(ValueError, match="same sequences"):
         evaluate.cost_table({"angry": w}, {"sad": frames}, rig)
     with pytest.raises(ValueError, match="name of the sum row"):

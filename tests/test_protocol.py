@@ -153,6 +153,20 @@ def test_rnn_windows_stay_inside_one_training_run_of_one_expression():
         protocol.rnn_windows(c, s, 5000)
 
 
+def test_rnn_windows_at_most_takes_a_short_pool_whole_and_says_so():
+    c = _corpus(LONG)
+    s = protocol.split(c)
+    pool = protocol.window_starts(c, s, 11)
+    sizes = sorted(len(pool[e]) for e in EXPRESSIONS)
+    ask = (sizes[0] + sizes[-1]) // 2  # more than some pools hold, fewer than others
+    with pytest.warns(UserWarning, match="all of them are used") as caught:
+        w = protocol.rnn_windows(c, s, ask, seed=3, at_most=True)
+    for e in EXPRESSIONS:
+        own = w.start[w.expression == e]
+        assert len(set(own.tolist())) == len(own) == min(ask, len(pool[e]))
+        assert (f"{e!r} has {len(pool[e])}" in str(caught[0].message)) == (len(pool[e]) < ask)
+
+
 def test_window_starts_are_the_pool_rnn_windows_draws_from():
     c = _corpus(LONG)
     s = protocol.split(c)

@@ -318,6 +318,21 @@ def test_the_cache_key_covers_every_runner_source():
     assert set(experiments.profile("book").ablation_blendshapes) < set(BLENDSHAPES)
 
 
+def test_the_paper_profile_draws_its_windows_from_the_book_session():
+    from retarget_lib import experiments
+
+    run, paper = experiments.book_data(), experiments.profile("paper")
+    with pytest.warns(UserWarning, match="fewer than per_expression=20000") as caught:
+        windows = experiments._training_windows(run, paper, 11, 0)
+    counts = {
+        str(e): int(n)
+        for e, n in zip(*np.unique(windows.expression, return_counts=True), strict=True)
+    }
+    short = {e for e, n in counts.items() if n < 20_000}
+    assert short and all(f"{e!r} has {counts[e]} distinct" in str(caught[0].message) for e in short)
+    assert max(counts.values()) == 20_000
+
+
 def test_training_flops_match_the_thesis_figure():
     from retarget_lib import experiments, thesis
 

@@ -64,6 +64,12 @@ def marker_distances(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> np.nd
             f"frames has missing or infinite coordinates in {len(bad)} frames (first: {bad[0]}); "
             "clean the motion capture before computing the cost"
         )
+    bad = np.flatnonzero(~np.isfinite(w).all(axis=1))
+    if len(bad):
+        raise ValueError(
+            f"weights has NaN or infinite values in {len(bad)} frames (first: {bad[0]}); "
+            "keep the frames every method predicted (evaluate.common_frames) before the cost"
+        )
     return np.linalg.norm(rig.reconstruct(w) - f, axis=2)
 
 

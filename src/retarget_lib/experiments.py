@@ -9,7 +9,9 @@ environment variable ``RETARGET_PROFILE``:
   about two minutes on a 2-core CPU;
 * ``paper`` runs the thesis's sizes unchanged (20 000 windows per expression,
   400 to 800 hidden units, 10 000 to 100 000 iterations): hours to days on a
-  CPU, meant for a GPU (``device="cuda"``).
+  CPU, meant for a GPU (``device="cuda"``). An expression with fewer
+  distinct windows in its pool gives all it has, with a warning
+  (:attr:`Profile.windows_at_most`).
 
 The ablations of sections 5.3.4 to 5.3.8 run grids of up to 20 BLSTM
 configurations; in the ``book`` profile they train four of the 14
@@ -80,6 +82,12 @@ class Profile:
         ablation_blendshapes: the blendshapes that the ablations of sections
             5.3.4 to 5.3.8 train (their grids are too large to train all 14
             in a chapter's time budget; ``paper`` trains all of them).
+        windows_at_most: take every window of an expression whose pool
+            holds fewer than ``windows_per_expression`` (with a warning that
+            names it) instead of stopping with an error. ``paper`` needs it
+            on the synthetic session, which is shorter than the thesis's
+            IEMOCAP session: its pools of 11-frame angry and neutral
+            windows hold 19 479 and 19 707, not 20 000.
     """
 
     name: str
@@ -89,6 +97,7 @@ class Profile:
     second_iterations: float
     batch: float
     ablation_blendshapes: tuple[str, ...] = BLENDSHAPES
+    windows_at_most: bool = False
 
     def scale(self, config: RNNConfig) -> RNNConfig:
         """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
@@ -113,7 +122,8 @@ expression (all 53 markers), the mouth, the eyes and the brows."""
 PROFILES: dict[str, Profile] = {
     "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5,
                     ablation_blendshapes=ABLATION_SUBSET),
-    "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0),
+    "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0,
+                     windows_at_most=True),
 }  # fmt: skip
 """The two profiles. ``book``: 400 hidden units become 32, 10 000 iterations 300, batch 200 100."""
 
@@ -339,7 +349,12 @@ def _training_windows(
     """The profile's training windows: drawn from the pool left by the test sequences (seed 0)."""
     split = protocol.split(book.corpus, seed=0)
     return protocol.rnn_windows(
-        book.corpus, split, prof.windows_per_expression, steps=frames_per_window, seed=seed
+        book.corpus,
+        split,
+        prof.windows_per_expression,
+        steps=frames_per_window,
+        seed=seed,
+        at_most=prof.windows_at_most,
     )
 
 

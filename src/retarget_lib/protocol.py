@@ -24,6 +24,7 @@ windows are drawn without replacement.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -340,6 +341,7 @@ def rnn_windows(
     *,
     steps: int = 11,
     seed: int = 0,
+    at_most: bool = False,
 ) -> Windows:
     """Draw ``per_expression`` windows of each expression from the training pool, without replacement.
 
@@ -348,6 +350,10 @@ def rnn_windows(
     sequences that "all have the same expression". Windows may overlap one
     another; the same window is never drawn twice. The result is grouped by
     expression in ``EXPRESSIONS`` order, each group in random order.
+
+    An expression whose pool holds fewer than ``per_expression`` distinct
+    windows is an error, unless ``at_most`` is set: then it gives every
+    window it has, and a warning names it with both numbers.
     """
     if steps < 1 or steps % 2 == 0:
         raise ValueError(
@@ -357,16 +363,22 @@ def rnn_windows(
         raise ValueError(f"rnn_windows: per_expression must be at least 1, got {per_expression}")
     rng = np.random.default_rng(seed)
     pool = window_starts(corpus, split, steps)
-    starts, labels = [], []
+    starts, labels, short = [], [], []
     for e in EXPRESSIONS:
         candidates = pool[e]
         if len(candidates) < per_expression:
-            raise ValueError(
-                f"rnn_windows: expression {e!r} has {len(candidates)} distinct {steps}-frame windows "
+            message = (
+                f"expression {e!r} has {len(candidates)} distinct {steps}-frame windows "
                 f"in the training pool, fewer than per_expression={per_expression}"
             )
-        starts.append(rng.choice(candidates, per_expression, replace=False))
-        labels.append(np.full(per_expression, e))
+            if not at_most or len(candidates) == 0:
+                raise ValueError(f"rnn_windows: {message}")
+            short.append(message)
+        take = min(per_expression, len(candidates))
+        starts.append(rng.choice(candidates, take, replace=False))
+        labels.append(np.full(take, e))
+    if short:
+        warnings.warn(f"rnn_windows: {'; '.join(short)}: all of them are used", stacklevel=2)
     return Windows(np.concatenate(starts).astype(np.intp), np.concatenate(labels), steps)
 
 
