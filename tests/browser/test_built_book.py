@@ -172,3 +172,45 @@ def test_a_static_player_shows_another_frame(browser, site):
     assert not errors, errors
     assert frame == last // 2 and last > 2
     assert before and after and before != after, "the player's picture did not change"
+
+
+def test_search_finds_the_chapters(browser, site):
+    page, errors, _ = _open(browser, site, "search.html?q=blendshape")
+    try:
+        page.wait_for_selector("#search-results li a", timeout=20_000)
+        found = page.evaluate(
+            "Array.from(document.querySelectorAll('#search-results li a')).map(a => a.href)"
+        )
+        page.screenshot(path=str(SHOTS / "search.png"))
+    finally:
+        page.close()
+    assert not errors, errors
+    chapters = {urldefrag(u)[0].removeprefix(site) for u in found}
+    assert {"book/solve.html", "book/characters.html"} <= chapters, sorted(chapters)
+
+
+@pytest.mark.parametrize("path", PAGES)
+def test_every_figure_of_the_main_text_is_numbered_and_captioned(browser, site, path):
+    page, errors, _ = _open(browser, site, path)
+    try:
+        report = page.evaluate(
+            """() => {
+                const shown = Array.from(document.querySelectorAll('main .cell_output img'))
+                    .filter(i => !i.id.startsWith('_anim_img'))  // static frame players
+                    .filter(i => !i.closest('.solution, details'));  // exercise solutions
+                const bare = shown.filter(i => !i.closest('figure'))
+                    .map(i => i.closest('.cell').querySelector('.cell_input pre')?.innerText
+                         .split('\\n')[0].slice(0, 60));
+                const figures = Array.from(document.querySelectorAll('main figure'));
+                const uncaptioned = figures.filter(
+                    f => !f.querySelector('figcaption .caption-number')
+                         || !f.querySelector('figcaption .caption-text')?.innerText.trim()
+                ).length;
+                return {bare, uncaptioned, figures: figures.length};
+            }"""
+        )
+    finally:
+        page.close()
+    assert not errors, errors
+    assert not report["bare"], f"{path}: plots outside a numbered figure: {report['bare']}"
+    assert not report["uncaptioned"], f"{path}: figures without a number or caption"
