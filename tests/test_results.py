@@ -53,6 +53,19 @@ def test_run_tests_skips_the_edges_for_every_method():
     assert "error" not in run.quality()["noisy"] and "jitter" in run.quality()["noisy"]
 
 
+def test_thesis_cost_tables_reshape_table_3_and_add_the_total():
+    from retarget_lib import thesis
+    from retarget_lib.markers import EXPRESSIONS
+
+    tables = results.thesis_cost_tables()
+    assert set(tables) == set(thesis.TABLE_3)
+    for m, regions in thesis.TABLE_3.items():
+        assert list(tables[m]) == [*EXPRESSIONS, "total"]
+        for r, values in regions.items():
+            assert [tables[m][e][r] for e in EXPRESSIONS] == list(values)
+            assert tables[m]["total"][r] == pytest.approx(sum(values))
+
+
 def test_percent_more_is_the_ratio_minus_one():
     a = {"sad": {"eyes": 100.0, "total": 200.0}}
     b = {"sad": {"eyes": 80.0, "total": 300.0}}

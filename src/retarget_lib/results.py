@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import evaluate, experiments, protocol, thesis
+from .markers import EXPRESSIONS
 from .rbf import RBFN
 from .rig import Rig
 from .rnn import RNNConfig, postprocess
@@ -176,6 +177,24 @@ def run_tests(
                 )
     keep = {e: evaluate.common_frames(*(weights[m][e] for m in methods)) for e in frames}
     return TestRun(frames, weights, seconds, keep)
+
+
+def thesis_cost_tables() -> dict[str, dict[str, dict[str, float]]]:
+    """The thesis's Table 3 in the layout of :meth:`TestRun.cost_tables`.
+
+    ``tables[method][expression or "total"][region]`` for the RBFN and the
+    RNN; the ``"total"`` row sums the five sequences, as
+    :func:`~retarget_lib.cost.cost_table` does for measured costs.
+    """
+    tables = {}
+    for method, regions in thesis.TABLE_3.items():
+        rows = {
+            e: {r: float(values[i]) for r, values in regions.items()}
+            for i, e in enumerate(EXPRESSIONS)
+        }
+        rows["total"] = {r: sum(row[r] for row in rows.values()) for r in regions}
+        tables[method] = rows
+    return tables
 
 
 def percent_more(

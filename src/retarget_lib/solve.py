@@ -205,11 +205,9 @@ def _solve_sets(
     n, k = c.shape
     # the fixed weights, the free ones filled in below (C order: written through ravel())
     solved = np.ascontiguousarray(high, dtype=np.float64)
-    rhs = np.ascontiguousarray(c)
     pinned = np.flatnonzero(high.any(axis=1))
-    if len(pinned):  # weights fixed at 1 move to the right-hand side
-        rhs = c.copy()
-        rhs[pinned] -= solved[pinned] @ inverses.gram
+    rhs = c.copy() if len(pinned) else np.ascontiguousarray(c)
+    rhs[pinned] -= solved[pinned] @ inverses.gram  # weights fixed at 1 move to the right-hand side
     keys = _set_keys(low, high) if keys is None else keys
     order = np.argsort(keys)  # rows grouped by their number of free weights, then by sets
     ordered = keys[order]
@@ -218,9 +216,8 @@ def _solve_sets(
     slots = np.repeat(
         inverses.lookup(ordered[starts], ~(low[first] | high[first])), np.diff(starts, append=n)
     )
-    ends = np.searchsorted(
-        ordered, np.arange(k + 2) * 3**k
-    )  # rows with m free: ends[m]:ends[m + 1]
+    # rows with m free weights: ends[m]:ends[m + 1] (their keys start at m * 3^k)
+    ends = np.searchsorted(ordered, np.arange(k + 2) * 3**k)
     singular = np.zeros(n, dtype=bool)
     for m in range(1, k + 1):
         for lo in range(ends[m], ends[m + 1], _CHUNK):  # chunks keep the gathered blocks small
