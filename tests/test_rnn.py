@@ -14,6 +14,7 @@ from retarget_lib.rnn.batched import (
     ModelSpec,
     StackedLSTM,
     gather_inputs,
+    lstm_layer,
     parameter_count,
     probabilities,
     stack_inputs,
@@ -72,7 +73,7 @@ def _toy(n_frames=400, n_features=12, seed=0):
 
 def _exported_probabilities(model, spec, feats, query):
     offsets, cols = stack_inputs([spec], feats.shape[1] - 1)
-    x = gather_inputs(feats, torch.from_numpy(query)[None], offsets, cols)[0]
+    x = gather_inputs(feats, torch.from_numpy(query)[None], offsets, cols)[0].transpose(0, 1)
     with torch.no_grad():
         return torch.softmax(model(x), -1).numpy()
 
@@ -95,6 +96,53 @@ def test_stacked_training_equals_training_each_nn_lstm_alone():
         np.testing.assert_allclose(
             _exported_probabilities(alone[i], spec, feats, query), after[i], atol=1e-10
         )
+
+
+def _autograd_layer(pre, w_h):
+    """The same LSTM layer written with plain operations, for autograd to differentiate."""
+    hid = w_h.shape[1]
+    h = c = None
+    out = []
+    for t in range(pre.shape[1]):
+        g = pre[:, t] if h is None else pre[:, t] + torch.bmm(h, w_h)
+        i, j, f, o = g.split(hid, dim=2)
+        c = torch.sigmoid(i) * torch.tanh(j) + (0 if c is None else c * torch.sigmoid(f))
+        h = torch.tanh(c) * torch.sigmoid(o)
+        out.append(h)
+    return torch.stack(out, dim=1)
+
+
+@pytest.mark.parametrize("steps", [1, 2, 5])
+def test_hand_written_lstm_backward_matches_autograd_and_finite_differences(steps):
+    gen = torch.Generator().manual_seed(steps)
+    pre = torch.randn(3, steps, 4, 4 * 5, generator=gen, dtype=torch.float64, requires_grad=True)
+    w_h = torch.randn(3, 5, 4 * 5, generator=gen, dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(lstm_layer, (pre, w_h))
+    upstream = torch.randn(3, steps, 4, 5, generator=gen, dtype=torch.float64)
+    ours = torch.autograd.grad(lstm_layer(pre, w_h), (pre, w_h), upstream)
+    theirs = torch.autograd.grad(
+        _autograd_layer(pre, w_h), (pre, w_h), upstream, materialize_grads=True
+    )  # one step: w_h unused, its gradient zero
+    for a, b in zip(ours, theirs, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+    with torch.no_grad():
+        torch.testing.assert_close(lstm_layer(pre, w_h), _autograd_layer(pre, w_h))
+        scratch = pre.detach().clone()
+        torch.testing.assert_close(lstm_layer(scratch, w_h, scratch=True), lstm_layer(pre, w_h))
+
+
+def test_gathered_inputs_are_each_models_frames_and_columns_in_time_order():
+    feats, specs = _toy()
+    offsets, columns = stack_inputs(specs, feats.shape[1] - 1)
+    middles = torch.tensor([[7, 9], [20, 5], [30, 11]])
+    x = gather_inputs(feats, middles, offsets, columns)
+    for m, spec in enumerate(specs):
+        for s, offset in enumerate(spec.offsets):
+            for b in range(2):
+                row = feats[int(middles[m, b]) + int(offset)]
+                expected = torch.zeros(x.shape[-1], dtype=feats.dtype)
+                expected[: len(spec.columns)] = row[torch.as_tensor(spec.columns)]
+                torch.testing.assert_close(x[m, s, b], expected, rtol=0, atol=0)
 
 
 def test_a_model_trains_the_same_in_any_stack():

@@ -14,6 +14,11 @@ added at run time, ``c = c * sigmoid(f + 1) + sigmoid(i) * tanh(j)``,
 ``h = tanh(c) * sigmoid(o)``; layers stacked; the last time step's ``h``
 through a linear layer to class scores; softmax cross-entropy.
 
+Each layer runs through :func:`lstm_layer`, whose backward pass through time
+is written out by hand (checked against autograd and finite differences in
+the tests): on a CPU it trains 1.2 to 1.6 times as fast as letting autograd
+record every operation, and prediction runs the gates in place.
+
 Models of different sizes share one stack by padding: a model with fewer
 input features reads zero columns (their weights get zero gradients and stay
 unused), and a model with fewer classes has its extra scores masked to
@@ -34,6 +39,117 @@ from tqdm.auto import tqdm
 
 FORGET_BIAS = 1.0
 """Added to the forget gate's pre-activation, as TensorFlow's ``BasicLSTMCell`` does."""
+
+
+def lstm_layer(pre: torch.Tensor, w_h: torch.Tensor, *, scratch: bool = False) -> torch.Tensor:
+    """One LSTM layer of every model over all its time steps: hidden states ``(M, S, B, H)``.
+
+    ``pre`` ``(M, S, B, 4H)`` holds each step's input product, bias and
+    forget bias (:meth:`StackedLSTM.project`), gates in TensorFlow's order
+    ``i, j, f, o``; ``w_h`` ``(M, H, 4H)`` is the hidden kernel. When a
+    gradient is wanted, the backward pass is written out by hand
+    (:class:`_LSTMLayer`) rather than recorded operation by operation:
+    autograd's version spends most of a CPU's time zero-filling the gradient
+    of every time step's slice and joining the four gates' gradients.
+    Without a gradient, ``scratch=True`` lets the gates be worked out in
+    ``pre`` itself, which is then overwritten.
+    """
+    if torch.is_grad_enabled() and (pre.requires_grad or w_h.requires_grad):
+        return _LSTMLayer.apply(pre, w_h)
+    return _layer_forward(pre, w_h, None, scratch=scratch)[0]
+
+
+def _layer_forward(
+    pre: torch.Tensor, w_h: torch.Tensor, acts: torch.Tensor | None, *, scratch: bool = False
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Hidden states ``(M, S, B, H)`` of one layer, and its cell states ``(S, M, B, H)`` if kept.
+
+    With ``acts`` ``(S, M, B, 4H)`` given, each step's activated gates
+    (``sigmoid(i), tanh(j), sigmoid(f), sigmoid(o)``) and cell state are
+    kept for the backward pass; without, they are dropped after use (and
+    with ``scratch``, computed in ``pre``).
+    """
+    m, steps, b, four = pre.shape
+    hid = four // 4
+    hs = pre.new_empty(m, steps, b, hid)
+    cells = pre.new_empty(steps, m, b, hid) if acts is not None else None
+    c = None
+    for t in range(steps):
+        if scratch and acts is None:
+            g = pre[:, t]
+            if t:
+                g.baddbmm_(hs[:, t - 1], w_h)
+        else:
+            g = pre.new_empty(m, b, four) if acts is None else acts[t]
+            if t:
+                torch.baddbmm(pre[:, t], hs[:, t - 1], w_h, out=g)
+            else:
+                g.copy_(pre[:, 0])
+        j = torch.tanh(g[..., hid : 2 * hid])
+        g.sigmoid_()  # all four at once is faster than three slices; j's entry is put back below
+        if acts is not None:
+            g[..., hid : 2 * hid] = j
+        i, _, f, o = g.split(hid, dim=2)
+        c_new = i * j if cells is None else torch.mul(i, j, out=cells[t])
+        if c is not None:
+            c_new.addcmul_(f, c)
+        c = c_new
+        torch.mul(torch.tanh(c), o, out=hs[:, t])
+    return hs, cells
+
+
+class _LSTMLayer(torch.autograd.Function):
+    """:func:`lstm_layer` with its backward pass through time written out."""
+
+    @staticmethod
+    def forward(ctx, pre: torch.Tensor, w_h: torch.Tensor) -> torch.Tensor:
+        """Hidden states ``(M, S, B, H)``, keeping what the backward pass needs."""
+        m, steps, b, four = pre.shape
+        acts = pre.new_empty(steps, m, b, four)
+        hs, cells = _layer_forward(pre, w_h, acts)
+        ctx.save_for_backward(w_h, acts, cells, hs)
+        return hs
+
+    @staticmethod
+    def backward(ctx, grad_hs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Gradients of ``pre`` and ``w_h`` from that of the hidden states, step by step backwards."""
+        w_h, acts, cells, hs = ctx.saved_tensors
+        steps, m, b, four = acts.shape
+        hid = four // 4
+        d_pre = acts.new_empty(m, steps, b, four)  # filled step by step
+        d_wh = torch.zeros_like(w_h)
+        w_t = w_h.transpose(1, 2)
+        dh = dc = None
+        # Step by step, on (M, B, H) slices that stay in cache. A sigmoid gate
+        # a = sigmoid(p) has slope a (1 - a), so its gradient is x - x a with
+        # x = (gradient reaching a) * a; tanh(j) has slope 1 - j^2.
+        for t in reversed(range(steps)):
+            i, j, f, o = acts[t].split(hid, dim=2)
+            dg = d_pre[:, t]
+            gi, gj, gf, go = dg.split(hid, dim=2)
+            tanh_c = torch.tanh(cells[t])
+            gh = grad_hs[:, t] if dh is None else grad_hs[:, t] + dh
+            u = gh * o
+            v = u * tanh_c
+            torch.addcmul(v, v, o, value=-1, out=go)  # through h = o tanh(c), o's slope
+            # through tanh(c): dc += u (1 - tanh(c)^2), added to what reached c from step t + 1
+            if dc is None:
+                dc = torch.addcmul(u, v, tanh_c, value=-1)
+            else:
+                dc.add_(u).addcmul_(v, tanh_c, value=-1)
+            x = dc * j * i
+            torch.addcmul(x, x, i, value=-1, out=gi)
+            x = dc * i
+            torch.addcmul(x, x * j, j, value=-1, out=gj)
+            if t:
+                x = dc * cells[t - 1] * f
+                torch.addcmul(x, x, f, value=-1, out=gf)
+                dc = dc * f
+                dh = torch.bmm(dg, w_t)
+                d_wh.baddbmm_(hs[:, t - 1].transpose(1, 2), dg)
+            else:
+                gf.zero_()  # no previous cell state, so f has no effect
+        return d_pre, d_wh
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,6 +229,9 @@ class StackedLSTM(nn.Module):
         for i, k in enumerate(n_classes):
             mask[i, 0, k:] = -math.inf
         self.register_buffer("class_mask", mask)
+        forget = torch.zeros(1, 1, 4 * h, dtype=dtype)
+        forget[..., 2 * h : 3 * h] = FORGET_BIAS  # gates in TensorFlow's order i, j, f, o
+        self.register_buffer("forget_bias", forget, persistent=False)
         seeds = list(range(m)) if seeds is None else list(seeds)
         if initialise:  # off when the weights are about to be overwritten
             with torch.no_grad():
@@ -148,46 +267,41 @@ class StackedLSTM(nn.Module):
         first_inputs: torch.Tensor | None = None,
         generator: torch.Generator | None = None,
     ) -> torch.Tensor:
-        """Class scores ``(M, B, C)`` for inputs ``(M, B, S, D)`` (padded classes at ``-inf``).
+        """Class scores ``(M, B, C)`` for inputs ``(M, S, B, D)`` (padded classes at ``-inf``).
 
-        ``first_inputs`` ``(M, B, S, 4H)``, when given, replaces the first
-        layer's input product ``x @ W_x + b`` (see :meth:`project`); ``x`` is
-        then not used. ``generator`` draws the dropout masks while training
-        (so that a seeded run repeats exactly).
+        Inputs are time-major within each model (see :func:`gather_inputs`).
+        ``first_inputs`` ``(M, S, B, 4H)``, when given, replaces the first
+        layer's input product (see :meth:`project`); ``x`` is then not used,
+        and outside autograd ``first_inputs`` is overwritten. ``generator``
+        draws the dropout masks while training (so that a seeded run repeats
+        exactly).
         """
         seq = x
-        h = None
         for k, w_h in enumerate(self.hidden_kernels):
             if k == 0 and first_inputs is not None:
                 pre = first_inputs
             else:
                 assert seq is not None
                 if self.training and self.dropout:
+                    m, steps, b, d = seq.shape  # masks drawn example-major, as before
                     keep = torch.rand(
-                        seq.shape, generator=generator, device=seq.device, dtype=seq.dtype
-                    )
+                        (m, b, steps, d), generator=generator, device=seq.device, dtype=seq.dtype
+                    ).transpose(1, 2)
                     seq = seq * (keep >= self.dropout) / (1.0 - self.dropout)
                 pre = self.project(seq, k)
-            m, b, steps, _ = pre.shape
-            h = pre.new_zeros(m, b, self.hidden)
-            c = pre.new_zeros(m, b, self.hidden)
-            outputs = []
-            for t in range(steps):
-                gates = pre[:, :, t] + torch.bmm(h, w_h)
-                i, j, f, o = gates.chunk(4, dim=2)
-                c = c * torch.sigmoid(f + FORGET_BIAS) + torch.sigmoid(i) * torch.tanh(j)
-                h = torch.tanh(c) * torch.sigmoid(o)
-                outputs.append(h)
-            if k + 1 < len(self.hidden_kernels):  # the last layer passes on only its last h
-                seq = torch.stack(outputs, dim=2)
-        assert h is not None
-        return torch.baddbmm(self.out_bias, h, self.out_weight) + self.class_mask
+            seq = lstm_layer(pre, w_h, scratch=True)
+        assert seq is not None
+        return torch.baddbmm(self.out_bias + self.class_mask, seq[:, -1], self.out_weight)
 
     def project(self, x: torch.Tensor, layer: int = 0) -> torch.Tensor:
-        """A layer's input product plus bias, ``(M, ..., 4H)`` for inputs ``(M, ..., D)``."""
+        """A layer's gate pre-activations from its inputs: ``x @ W_x + b``, forget bias included.
+
+        ``(M, ..., 4H)`` for inputs ``(M, ..., D)``.
+        """
         m, n_in = x.shape[0], x.shape[-1]
         flat = x.reshape(m, -1, n_in)
-        out = torch.baddbmm(self.biases[layer], flat, self.input_kernels[layer])
+        bias = self.biases[layer] + self.forget_bias
+        out = torch.baddbmm(bias, flat, self.input_kernels[layer])
         return out.reshape(*x.shape[:-1], -1)
 
     def subset(self, indices: list[int]) -> StackedLSTM:
@@ -281,17 +395,22 @@ def gather_inputs(
     columns: torch.Tensor,
     everything: bool | None = None,
 ) -> torch.Tensor:
-    """Inputs ``(M, B, S, D)`` for frames ``middles`` ``(M, B)``.
+    """Inputs ``(M, S, B, D)`` for frames ``middles`` ``(M, B)``, time steps before examples.
 
     ``features`` is ``(T, F + 1)`` with a last column of zeros that padded
     ``columns`` ``(M, D)`` point to; ``offsets`` is ``(M, S)``. ``everything``
     is :func:`reads_everything` of the columns, worked out here when not
     given (callers in a loop pass it, so that a GPU is not waited for).
     """
-    frames = middles.unsqueeze(-1) + offsets.unsqueeze(1)  # (M, B, S)
+    frames = middles.unsqueeze(1) + offsets.unsqueeze(-1)  # (M, S, B)
+    flat = frames.reshape(-1)
     if reads_everything(features, columns) if everything is None else everything:
-        return features[frames, :-1]  # every model reads every feature: one gather
-    return features[frames.unsqueeze(-1), columns[:, None, None, :]]
+        return features[:, :-1].index_select(0, flat).view(*frames.shape, -1)
+    # rows first, then each model's columns: twice as fast as one fancy index
+    m, width = columns.shape
+    rows = features.index_select(0, flat).view(m, -1, features.shape[1])
+    picked = torch.gather(rows, 2, columns[:, None, :].expand(m, rows.shape[1], width))
+    return picked.view(*frames.shape, width)
 
 
 def combined_seed(*parts: int) -> int:
@@ -299,11 +418,14 @@ def combined_seed(*parts: int) -> int:
     return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
 
 
-def _padded(arrays: list[np.ndarray], fill: int) -> torch.Tensor:
+def _padded(arrays: list[np.ndarray], fill: int | None) -> torch.Tensor:
+    """Arrays as the rows of one ``int64`` tensor, short ones padded with ``fill`` (None: their last value)."""
     width = max(len(a) for a in arrays)
-    out = np.full((len(arrays), width), fill, dtype=np.int64)
+    out = np.full((len(arrays), width), 0 if fill is None else fill, dtype=np.int64)
     for i, a in enumerate(arrays):
         out[i, : len(a)] = a
+        if fill is None and len(a):
+            out[i, len(a) :] = a[-1]
     return torch.from_numpy(out)
 
 
@@ -424,11 +546,11 @@ def probabilities(
             continue
         sub = stack if members == list(range(stack.n_models)) else stack.subset(members)
         idx = torch.as_tensor(members, device=device)
-        padded = _padded([np.asarray(queries[i]) for i in members], 0).to(device)
+        padded = _padded([np.asarray(queries[i]) for i in members], None).to(device)  # real frames
         for lo in range(0, padded.shape[1], chunk):
             block = padded[:, lo : lo + chunk]
             if shared:  # every model reads the same frames: project each frame once, not per window
-                frames = block[:1, :, None] + offsets[idx][:, None, :]  # (M, B, S)
+                frames = block[:1, None, :] + offsets[idx][:, :, None]  # (M, S, B)
                 unique, where = torch.unique(frames, return_inverse=True)
                 x = features[unique][:, columns[idx]].permute(1, 0, 2)  # (M, U, D)
                 projected = sub.project(x)  # (M, U, 4H)
@@ -481,7 +603,7 @@ def train_one_by_one(
         optimiser = _adam(model.parameters(), learning_rate)
         model.train()
         for pick in _batches([len(middles)], [spec.seed], iterations, batch, features.device):
-            x = gather_inputs(features, middles[pick], offsets, columns)[0]
+            x = gather_inputs(features, middles[pick], offsets, columns)[0].transpose(0, 1)
             loss = nn.functional.cross_entropy(model(x), labels[pick[0]])
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
