@@ -40,6 +40,11 @@ from tqdm.auto import tqdm
 FORGET_BIAS = 1.0
 """Added to the forget gate's pre-activation, as TensorFlow's ``BasicLSTMCell`` does."""
 
+CHUNK_FLOATS = 2**20
+"""Gate values per time step that prediction works on at once (4 MB in float32):
+small enough to stay in a CPU core's cache, which makes prediction about 1.4
+times as fast here as chunks sixteen times the size."""
+
 
 def lstm_layer(pre: torch.Tensor, w_h: torch.Tensor, *, scratch: bool = False) -> torch.Tensor:
     """One LSTM layer of every model over all its time steps: hidden states ``(M, S, B, H)``.
@@ -522,7 +527,7 @@ def probabilities(
     features: torch.Tensor,
     queries: list[np.ndarray],
     *,
-    chunk: int = 2048,
+    chunk: int | None = None,
     group: int = 16,
 ) -> list[np.ndarray]:
     """Class probabilities of every model on its own query frames: one ``(n_i, C_i)`` array each.
@@ -531,6 +536,8 @@ def probabilities(
     first-layer input product is computed once instead of once per window and
     time step. Models with ragged numbers of queries (the second stage) run
     in groups of similar size, so that little work goes into padding.
+    Queries go through in chunks of ``chunk`` frames per model; by default
+    as many as keep one step's gates near :data:`CHUNK_FLOATS` values.
     """
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
@@ -547,8 +554,9 @@ def probabilities(
         sub = stack if members == list(range(stack.n_models)) else stack.subset(members)
         idx = torch.as_tensor(members, device=device)
         padded = _padded([np.asarray(queries[i]) for i in members], None).to(device)  # real frames
-        for lo in range(0, padded.shape[1], chunk):
-            block = padded[:, lo : lo + chunk]
+        per_chunk = chunk or max(64, CHUNK_FLOATS // (len(members) * 4 * stack.hidden))
+        for lo in range(0, padded.shape[1], per_chunk):
+            block = padded[:, lo : lo + per_chunk]
             if shared:  # every model reads the same frames: project each frame once, not per window
                 frames = block[:1, None, :] + offsets[idx][:, :, None]  # (M, S, B)
                 unique, where = torch.unique(frames, return_inverse=True)
