@@ -18,8 +18,10 @@ from retarget_lib.rnn.batched import (
     parameter_count,
     probabilities,
     stack_inputs,
+    step_flops,
     train,
     train_one_by_one,
+    window_flops,
 )
 
 # ------------------------------------------------------------------ quantise
@@ -145,6 +147,46 @@ def test_gathered_inputs_are_each_models_frames_and_columns_in_time_order():
                 torch.testing.assert_close(x[m, s, b], expected, rtol=0, atol=0)
 
 
+def test_bidirectional_stack_trains_like_torchs_bidirectional_lstm():
+    feats, specs = _toy()
+    centred = [replace(s, offsets=np.arange(-2, 3)) for s in specs]  # t-2 .. t+2
+    stack = StackedLSTM(
+        [len(s.columns) for s in specs], [s.n_classes for s in specs], hidden=6, layers=2,
+        seeds=[s.seed for s in specs], dtype=torch.float64, bidirectional=True,
+    )  # fmt: skip
+    alone = [stack.export(i) for i in range(len(specs))]
+    assert all(m.lstm.bidirectional for m in alone)
+    query = np.arange(5, 60)
+    before = probabilities(stack, centred, feats, [query] * 3)
+    for i, spec in enumerate(centred):  # the same network before training...
+        np.testing.assert_allclose(
+            _exported_probabilities(alone[i], spec, feats, query), before[i], atol=1e-12
+        )
+    train(stack, centred, feats, iterations=30, batch=16)
+    train_one_by_one(alone, centred, feats, iterations=30, batch=16)
+    after = probabilities(stack, centred, feats, [query] * 3)
+    part = probabilities(stack.subset([2, 0]), [centred[2], centred[0]], feats, [query] * 2)
+    for i, spec in enumerate(centred):  # ... and after, trained alone by torch
+        assert np.abs(after[i] - before[i]).max() > 1e-3
+        np.testing.assert_allclose(
+            _exported_probabilities(alone[i], spec, feats, query), after[i], atol=1e-10
+        )
+    np.testing.assert_allclose(part[0], after[2])
+    np.testing.assert_allclose(part[1], after[0])
+    with pytest.raises(ValueError, match="odd number of frames"):
+        even = [replace(s, offsets=np.arange(-1, 1)) for s in specs]
+        probabilities(stack, even, feats, [query] * 3)
+
+
+def test_bidirectional_arithmetic_counts_both_directions():
+    one_layer = window_flops(20, 8, 1, 3, bidirectional=True)
+    assert one_layer == 2 * 3 * step_flops(20, 8)  # two directions, each up to the centre
+    # the first layer runs over all 5 frames; the second reads 2 x 8 outputs, up to the centre
+    deeper = window_flops(20, 8, 2, 3, bidirectional=True)
+    assert deeper == 2 * 5 * 2 * 32 * (20 + 8) + 2 * 3 * 2 * 32 * (16 + 8)
+    assert window_flops(20, 8, 2, 3) == 3 * step_flops(20, 8, 2)
+
+
 def test_a_model_trains_the_same_in_any_stack():
     feats, specs = _toy()
 
@@ -187,7 +229,7 @@ def _sequence(n=1500, seed=0):
 SMALL = dict(hidden=16, first_iterations=150, first_batch=64, second_iterations=30, second_batch=32)
 
 
-@pytest.mark.parametrize("direction", ["lstm", "blstm"])
+@pytest.mark.parametrize("direction", ["lstm", "blstm", "bidirectional"])
 def test_retargeter_learns_and_leaves_unpredictable_edges_nan(direction):
     frames, weights = _sequence()
     cfg = RNNConfig(direction=direction, steps=3, blendshapes=("smile", "mouth_open"), **SMALL)
@@ -228,13 +270,14 @@ def test_a_blendshape_trains_the_same_model_with_or_without_the_others():
     np.testing.assert_array_equal(a[:, smile], b[:, smile])
 
 
-def test_save_and_load_round_trip_safely(tmp_path):
+@pytest.mark.parametrize("direction", ["blstm", "bidirectional"])
+def test_save_and_load_round_trip_safely(tmp_path, direction):
     frames, weights = _sequence()
-    cfg = RNNConfig(direction="blstm", blendshapes=("smile", "mouth_open"), **SMALL)
+    cfg = RNNConfig(direction=direction, layers=2, blendshapes=("smile", "mouth_open"), **SMALL)
     rnn = RNNRetargeter(cfg).fit(frames, weights, np.arange(10, 1400), progress=False)
     path = rnn.save(tmp_path / "rnn.pt")
     payload = torch.load(path, weights_only=True)  # plain tensors and lists only
-    assert payload["config"]["direction"] == "blstm"
+    assert payload["config"]["direction"] == direction
     back = RNNRetargeter.load(path)
     assert back.config == cfg
     np.testing.assert_array_equal(back.predict(frames[:300]), rnn.predict(frames[:300]))
@@ -247,7 +290,7 @@ def test_bad_configurations_and_input_are_named():
     with pytest.raises(ValueError, match="scheme must be one of"):
         RNNConfig(scheme="trunc")
     with pytest.raises(ValueError, match="direction"):
-        RNNConfig(direction="bidirectional")
+        RNNConfig(direction="both")
     with pytest.raises(ValueError, match="steps must be 1 to 11"):
         RNNConfig(steps=12)
     with pytest.raises(RuntimeError, match="call fit"):

@@ -60,7 +60,7 @@ from . import cost, data, protocol
 from .markers import BLENDSHAPES, input_features
 from .rig import Rig
 from .rnn import RNNConfig, RNNRetargeter, fit_many
-from .rnn.batched import step_flops
+from .rnn.batched import window_flops
 from .rnn.quantise import to_integers
 
 ENV_PROFILE = "RETARGET_PROFILE"
@@ -262,13 +262,14 @@ def training_flops(config: RNNConfig) -> float:
     """
     h = config.hidden
     sides = len(config.sides)
+    bidirectional = config.direction == "bidirectional"
 
     def stage(iterations: int, batch: int) -> float:
         total = 0.0
         for b in config.blendshapes:
             d = len(input_features(b, config.inputs))
-            step = step_flops(d, h, config.layers)
-            total += 3 * step * config.steps * batch * iterations * sides
+            window = window_flops(d, h, config.layers, config.steps, bidirectional=bidirectional)
+            total += 3 * window * batch * iterations * sides
         return total
 
     first = stage(config.first_iterations, config.first_batch)

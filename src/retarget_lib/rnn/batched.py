@@ -182,6 +182,15 @@ class ModelSpec:
 class StackedLSTM(nn.Module):
     """``M`` independent LSTM classifiers with stacked weights.
 
+    With ``bidirectional``, each classifier is instead a bidirectional LSTM
+    as ``torch.nn.LSTM(bidirectional=True)`` builds it (not the thesis's
+    BLSTM, which multiplies the probabilities of two separate models): it
+    reads a window of ``2k + 1`` frames centred on the predicted one, every
+    layer runs once forwards and once backwards over the window, the next
+    layer reads both directions' outputs side by side, and the class layer
+    reads the two directions' states at the centre frame. The two directions
+    of model ``i`` are rows ``i`` and ``M + i`` of each layer's kernels.
+
     Args:
         in_dims: input features of each model (padded to the largest).
         n_classes: classes of each model (padded to the largest, masked).
@@ -191,6 +200,7 @@ class StackedLSTM(nn.Module):
         seeds: one per model, for its initial weights.
         initialise: draw the initial weights (off: all zero, to be loaded).
         dtype: ``torch.float32`` normally; ``torch.float64`` for exact comparisons.
+        bidirectional: torch-style bidirectional classifiers (see above).
     """
 
     def __init__(
@@ -204,6 +214,7 @@ class StackedLSTM(nn.Module):
         dtype: torch.dtype = torch.float32,
         *,
         initialise: bool = True,
+        bidirectional: bool = False,
     ) -> None:
         super().__init__()
         m = len(in_dims)
@@ -216,19 +227,21 @@ class StackedLSTM(nn.Module):
             )
         self.in_dims, self.n_classes = list(in_dims), list(n_classes)
         self.hidden, self.layers, self.dropout = hidden, layers, dropout
+        self.bidirectional = bidirectional
         d, c, h = max(in_dims), max(n_classes), hidden
+        r = self.directions * m  # rows of each layer's weights: one per model and direction
         # the kernel of each layer in two parts, input rows and hidden rows
         self.input_kernels = nn.ParameterList(
-            nn.Parameter(torch.zeros(m, d if k == 0 else h, 4 * h, dtype=dtype))
+            nn.Parameter(torch.zeros(r, d if k == 0 else self.directions * h, 4 * h, dtype=dtype))
             for k in range(layers)
         )
         self.hidden_kernels = nn.ParameterList(
-            nn.Parameter(torch.zeros(m, h, 4 * h, dtype=dtype)) for _ in range(layers)
+            nn.Parameter(torch.zeros(r, h, 4 * h, dtype=dtype)) for _ in range(layers)
         )
         self.biases = nn.ParameterList(
-            nn.Parameter(torch.zeros(m, 1, 4 * h, dtype=dtype)) for _ in range(layers)
+            nn.Parameter(torch.zeros(r, 1, 4 * h, dtype=dtype)) for _ in range(layers)
         )
-        self.out_weight = nn.Parameter(torch.zeros(m, h, c, dtype=dtype))
+        self.out_weight = nn.Parameter(torch.zeros(m, self.directions * h, c, dtype=dtype))
         self.out_bias = nn.Parameter(torch.zeros(m, 1, c, dtype=dtype))
         mask = torch.zeros(m, 1, c, dtype=dtype)
         for i, k in enumerate(n_classes):
@@ -248,21 +261,31 @@ class StackedLSTM(nn.Module):
         """How many classifiers the stack holds."""
         return len(self.in_dims)
 
+    @property
+    def directions(self) -> int:
+        """Directions each layer runs in: 2 when bidirectional, else 1."""
+        return 2 if self.bidirectional else 1
+
+    def _rows(self, indices: list[int]) -> list[int]:
+        """The layer-weight rows of models ``indices``: each direction's, forwards first."""
+        return [i + k * self.n_models for k in range(self.directions) for i in indices]
+
     def _init_model(self, i: int, seed: int) -> None:
         """Glorot-uniform kernels over the model's real rows and columns, zero biases."""
         g = torch.Generator().manual_seed(int(seed))
         h = self.hidden
         for k in range(self.layers):
-            n_in = self.in_dims[i] if k == 0 else h
+            n_in = self.in_dims[i] if k == 0 else self.directions * h
             limit = math.sqrt(6.0 / (n_in + h + 4 * h))  # Glorot over the whole [x, h] kernel
-            block = (torch.rand(n_in + h, 4 * h, generator=g, dtype=torch.float64) * 2 - 1) * limit
-            w_x, w_h = self.input_kernels[k], self.hidden_kernels[k]
-            w_x[i] = 0  # rows of padded inputs stay zero
-            w_x[i, :n_in] = block[:n_in].to(w_x.dtype)
-            w_h[i] = block[n_in:].to(w_h.dtype)
-        c = self.n_classes[i]
-        limit = math.sqrt(6.0 / (h + c))
-        out = (torch.rand(h, c, generator=g, dtype=torch.float64) * 2 - 1) * limit
+            for row in self._rows([i]):
+                block = (torch.rand(n_in + h, 4 * h, generator=g, dtype=torch.float64) * 2 - 1) * limit  # fmt: skip
+                w_x, w_h = self.input_kernels[k], self.hidden_kernels[k]
+                w_x[row] = 0  # rows of padded inputs stay zero
+                w_x[row, :n_in] = block[:n_in].to(w_x.dtype)
+                w_h[row] = block[n_in:].to(w_h.dtype)
+        c, width = self.n_classes[i], self.directions * h
+        limit = math.sqrt(6.0 / (width + c))
+        out = (torch.rand(width, c, generator=g, dtype=torch.float64) * 2 - 1) * limit
         self.out_weight[i] = 0
         self.out_weight[i, :, :c] = out.to(self.out_weight.dtype)
 
@@ -281,22 +304,44 @@ class StackedLSTM(nn.Module):
         draws the dropout masks while training (so that a seeded run repeats
         exactly).
         """
+        if self.bidirectional:
+            return self._both_ways(x, generator)
         seq = x
         for k, w_h in enumerate(self.hidden_kernels):
             if k == 0 and first_inputs is not None:
                 pre = first_inputs
             else:
                 assert seq is not None
-                if self.training and self.dropout:
-                    m, steps, b, d = seq.shape  # masks drawn example-major, as before
-                    keep = torch.rand(
-                        (m, b, steps, d), generator=generator, device=seq.device, dtype=seq.dtype
-                    ).transpose(1, 2)
-                    seq = seq * (keep >= self.dropout) / (1.0 - self.dropout)
-                pre = self.project(seq, k)
+                pre = self.project(self._dropped(seq, generator), k)
             seq = lstm_layer(pre, w_h, scratch=True)
         assert seq is not None
-        return torch.baddbmm(self.out_bias + self.class_mask, seq[:, -1], self.out_weight)
+        return self._scores(seq[:, -1])
+
+    def _both_ways(self, x: torch.Tensor | None, generator: torch.Generator | None) -> torch.Tensor:
+        """Class scores of bidirectional classifiers for windows ``(M, S, B, D)`` centred on the frame."""
+        if x is None or x.shape[1] % 2 == 0:
+            raise ValueError("a bidirectional stack needs inputs of an odd number of frames")
+        m, centre, seq = self.n_models, x.shape[1] // 2, x
+        for k, w_h in enumerate(self.hidden_kernels):
+            both = torch.cat([seq, seq.flip(1)])  # forwards, then the same window backwards
+            if k + 1 == self.layers:  # the last layer need only reach the centre frame each way
+                both = both[:, : centre + 1]
+            hs = lstm_layer(self.project(self._dropped(both, generator), k), w_h, scratch=True)
+            if k + 1 < self.layers:  # each frame's two outputs side by side, in time order
+                seq = torch.cat([hs[:m], hs[m:].flip(1)], dim=-1)
+        return self._scores(torch.cat([hs[:m, -1], hs[m:, -1]], dim=-1))
+
+    def _dropped(self, seq: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        """A cell's inputs ``(R, S, B, D)`` with dropout applied while training."""
+        if not (self.training and self.dropout):
+            return seq
+        r, steps, b, d = seq.shape  # masks drawn example-major, as before
+        keep = torch.rand((r, b, steps, d), generator=generator, device=seq.device, dtype=seq.dtype)
+        return seq * (keep.transpose(1, 2) >= self.dropout) / (1.0 - self.dropout)
+
+    def _scores(self, h: torch.Tensor) -> torch.Tensor:
+        """Class scores ``(M, B, C)`` from the last states ``(M, B, H)`` (both directions' when bidirectional)."""
+        return torch.baddbmm(self.out_bias + self.class_mask, h, self.out_weight)
 
     def project(self, x: torch.Tensor, layer: int = 0) -> torch.Tensor:
         """A layer's gate pre-activations from its inputs: ``x @ W_x + b``, forget bias included.
@@ -311,7 +356,9 @@ class StackedLSTM(nn.Module):
 
     def subset(self, indices: list[int]) -> StackedLSTM:
         """A new stack holding copies of the models ``indices`` of this one."""
-        idx = torch.as_tensor(indices, dtype=torch.long, device=self.out_weight.device)
+        device = self.out_weight.device
+        idx = torch.as_tensor(indices, dtype=torch.long, device=device)
+        rows = torch.as_tensor(self._rows(indices), dtype=torch.long, device=device)
         dtype = self.out_weight.dtype
         out = StackedLSTM(
             [self.in_dims[i] for i in indices],
@@ -321,15 +368,16 @@ class StackedLSTM(nn.Module):
             self.dropout,
             dtype=dtype,
             initialise=False,
-        ).to(self.out_weight.device)
+            bidirectional=self.bidirectional,
+        ).to(device)
         width_in = max(out.in_dims)
         width_out = max(out.n_classes)
         with torch.no_grad():
             for k in range(self.layers):
-                w_x = self.input_kernels[k][idx]
+                w_x = self.input_kernels[k][rows]
                 out.input_kernels[k].copy_(w_x[:, :width_in] if k == 0 else w_x)
-                out.hidden_kernels[k].copy_(self.hidden_kernels[k][idx])
-                out.biases[k].copy_(self.biases[k][idx])
+                out.hidden_kernels[k].copy_(self.hidden_kernels[k][rows])
+                out.biases[k].copy_(self.biases[k][rows])
             out.out_weight.copy_(self.out_weight[idx][:, :, :width_out])
             out.out_bias.copy_(self.out_bias[idx][:, :, :width_out])
         return out.eval()
@@ -346,28 +394,34 @@ class _Exported(nn.Module):
         super().__init__()
         h, dtype = stack.hidden, stack.out_weight.dtype
         self.in_dim, self.n_classes = stack.in_dims[i], stack.n_classes[i]
-        self.lstm = nn.LSTM(self.in_dim, h, num_layers=stack.layers, batch_first=True, dtype=dtype)
-        self.linear = nn.Linear(h, self.n_classes, dtype=dtype)
+        self.bidirectional = stack.bidirectional
+        self.lstm = nn.LSTM(
+            self.in_dim, h, num_layers=stack.layers, batch_first=True, dtype=dtype,
+            bidirectional=stack.bidirectional,
+        )  # fmt: skip
+        self.linear = nn.Linear(stack.directions * h, self.n_classes, dtype=dtype)
         order = [0, 2, 1, 3]  # TF gates (i, j, f, o) -> torch's (i, f, g=j, o)
         with torch.no_grad():
             for k in range(stack.layers):
-                n_in = self.in_dim if k == 0 else h
-                w_x = stack.input_kernels[k][i, :n_in].T.reshape(4, h, n_in)[order]
-                w_h = stack.hidden_kernels[k][i].T.reshape(4, h, h)[order]
-                b = stack.biases[k][i, 0].reshape(4, h).clone()
-                b[2] += FORGET_BIAS
-                getattr(self.lstm, f"weight_ih_l{k}").copy_(w_x.reshape(4 * h, n_in))
-                getattr(self.lstm, f"weight_hh_l{k}").copy_(w_h.reshape(4 * h, h))
-                getattr(self.lstm, f"bias_ih_l{k}").copy_(b[order].reshape(-1))
-                # one bias per gate, as in the stack: torch's second bias stays at zero
-                getattr(self.lstm, f"bias_hh_l{k}").zero_().requires_grad_(False)
+                n_in = self.in_dim if k == 0 else stack.directions * h
+                for row, suffix in zip(stack._rows([i]), ("", "_reverse"), strict=False):
+                    w_x = stack.input_kernels[k][row, :n_in].T.reshape(4, h, n_in)[order]
+                    w_h = stack.hidden_kernels[k][row].T.reshape(4, h, h)[order]
+                    b = stack.biases[k][row, 0].reshape(4, h).clone()
+                    b[2] += FORGET_BIAS
+                    name = f"l{k}{suffix}"
+                    getattr(self.lstm, f"weight_ih_{name}").copy_(w_x.reshape(4 * h, n_in))
+                    getattr(self.lstm, f"weight_hh_{name}").copy_(w_h.reshape(4 * h, h))
+                    getattr(self.lstm, f"bias_ih_{name}").copy_(b[order].reshape(-1))
+                    # one bias per gate, as in the stack: torch's second bias stays at zero
+                    getattr(self.lstm, f"bias_hh_{name}").zero_().requires_grad_(False)
             self.linear.weight.copy_(stack.out_weight[i, :, : self.n_classes].T)
             self.linear.bias.copy_(stack.out_bias[i, 0, : self.n_classes])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Scores ``(B, C)`` for inputs ``(B, S, D)``."""
+        """Scores ``(B, C)`` for inputs ``(B, S, D)`` (a centred window when bidirectional)."""
         out, _ = self.lstm(x)
-        return self.linear(out[:, -1])
+        return self.linear(out[:, x.shape[1] // 2] if self.bidirectional else out[:, -1])
 
 
 def parameter_count(inputs: int, hidden: int, layers: int = 1, classes: int = 0) -> int:
@@ -384,6 +438,26 @@ def parameter_count(inputs: int, hidden: int, layers: int = 1, classes: int = 0)
 def step_flops(inputs: int, hidden: int, layers: int = 1) -> int:
     """Floating-point operations of one LSTM time step for one example (the matrix products only)."""
     return 2 * (4 * hidden * (inputs + hidden) + (layers - 1) * 4 * hidden * 2 * hidden)
+
+
+def window_flops(
+    inputs: int, hidden: int, layers: int, steps: int, *, bidirectional: bool = False
+) -> int:
+    """Floating-point operations of one classifier's forward pass over one example's window.
+
+    The matrix products only: :func:`step_flops` per time step, or for a
+    bidirectional classifier two directions per layer over ``2 steps - 1``
+    frames, each later layer reading both directions' outputs, and the last
+    layer running only up to the centre frame.
+    """
+    if not bidirectional:
+        return step_flops(inputs, hidden, layers) * steps
+    total = 0
+    for k in range(layers):
+        n_in = inputs if k == 0 else 2 * hidden
+        frames = steps if k + 1 == layers else 2 * steps - 1
+        total += 2 * 2 * 4 * hidden * (n_in + hidden) * frames
+    return total
 
 
 def reads_everything(features: torch.Tensor, columns: torch.Tensor) -> bool:
@@ -545,7 +619,7 @@ def probabilities(
     order = sorted(range(len(queries)), key=lambda i: len(queries[i]))
     stack.eval()
     everything = reads_everything(features, columns)
-    shared = all(np.array_equal(queries[0], q) for q in queries[1:])
+    shared = not stack.bidirectional and all(np.array_equal(queries[0], q) for q in queries[1:])
     size = len(order) if shared else group
     for g in range(0, len(order), size):
         members = [i for i in order[g : g + size] if len(queries[i])]

@@ -7,11 +7,15 @@ one second-stage model per dozen, trained only on examples of that dozen.
 ``direction="lstm"`` uses one model per stage that reads the current and
 previous frames; ``"blstm"`` is the thesis's BLSTM: a second model per stage
 reads the current and future frames, and the two models' class probabilities
-are multiplied before the argmax. (This is not torch's bidirectional layer,
-which joins the two directions inside one network.)
+are multiplied before the argmax. ``"bidirectional"`` is not the thesis's:
+it is torch's bidirectional LSTM (``nn.LSTM(bidirectional=True)``), one
+model per stage that joins the two directions inside one network, offered
+to compare the two ways of looking both ways.
 
 Frames are fed so that the predicted frame comes last: ``t-k+1 .. t`` for the
-backward model and ``t+k-1 .. t`` for the forward one, ``k`` the time steps.
+backward model and ``t+k-1 .. t`` for the forward one, ``k`` the time steps;
+the bidirectional model reads ``t-k+1 .. t+k-1`` in time order, and each of
+its directions reaches ``t`` after ``k`` frames.
 Inputs are the face markers' coordinates, standardised with the mean and
 standard deviation of the frames given to :meth:`RNNRetargeter.fit` (the
 thesis does not say how it scaled its inputs; raw millimetres would saturate
@@ -34,9 +38,8 @@ from ..markers import BLENDSHAPES, FACE_MARKERS, input_features
 from . import batched
 from .quantise import SCHEMES, join_weights, n_first, n_second, split_weights
 
-DIRECTIONS: tuple[str, ...] = ("lstm", "blstm")
+DIRECTIONS: tuple[str, ...] = ("lstm", "blstm", "bidirectional")
 INPUTS: tuple[str, ...] = ("all", "regions", "specific")
-_SIDES = ("backward", "forward")
 _FORMAT = 1  # version of the saved file layout
 
 
@@ -46,7 +49,8 @@ class RNNConfig:
 
     Attributes:
         scheme: ``"basic"``, ``"ceil"``, ``"floor"`` or ``"round"`` (section 5.3.1).
-        direction: ``"lstm"`` (previous frames) or ``"blstm"`` (the thesis's product of two).
+        direction: ``"lstm"`` (previous frames), ``"blstm"`` (the thesis's product of
+            two models) or ``"bidirectional"`` (torch's bidirectional LSTM, not the thesis's).
         inputs: ``"all"`` markers, Table 1 ``"regions"`` or Table 2 ``"specific"`` markers.
         steps: time steps, the frames each model reads (1 to 11; the thesis uses 2 to 6).
         hidden: hidden units of each cell (the thesis's "hidden layers").
@@ -99,19 +103,28 @@ class RNNConfig:
 
     @property
     def sides(self) -> tuple[str, ...]:
-        """The models per stage: ``("backward",)`` for LSTM, ``("backward", "forward")`` for BLSTM."""
-        return _SIDES if self.direction == "blstm" else _SIDES[:1]
+        """The models per stage: ``("backward",)`` for LSTM, ``("backward", "forward")`` for
+        BLSTM, ``("both",)`` for the bidirectional LSTM."""
+        return {
+            "lstm": ("backward",),
+            "blstm": ("backward", "forward"),
+            "bidirectional": ("both",),
+        }[self.direction]
 
     @property
     def margins(self) -> tuple[int, int]:
         """Frames needed before and after a predicted frame."""
         k = self.steps - 1
-        return k, (k if self.direction == "blstm" else 0)
+        return k, (0 if self.direction == "lstm" else k)
 
     def offsets(self, side: str) -> np.ndarray:
-        """Frame offsets fed to a ``side`` model, the predicted frame last."""
+        """Frame offsets fed to a ``side`` model: the predicted frame last, or in the middle for ``"both"``."""
         k = self.steps - 1
-        return np.arange(-k, 1) if side == "backward" else np.arange(k, -1, -1)
+        return {
+            "backward": np.arange(-k, 1),
+            "forward": np.arange(k, -1, -1),
+            "both": np.arange(-k, k + 1),
+        }[side]
 
 
 @dataclass(frozen=True)
@@ -219,7 +232,9 @@ class RNNRetargeter:
                 sub = stack.subset(wanted)
                 picked = [slots[i] for i in wanted]
                 probs = batched.probabilities(sub, self._specs(picked), feats, [mids] * len(wanted))
-                out.update({_SIDES[s.side]: p for s, p in zip(picked, probs, strict=True)})
+                out.update(
+                    {self.config.sides[s.side]: p for s, p in zip(picked, probs, strict=True)}
+                )
         if not out:
             raise ValueError(f"no model for blendshape {blendshape!r} in this retargeter")
         return out
@@ -266,7 +281,7 @@ class RNNRetargeter:
                 middles=np.zeros(0, dtype=np.int64),
                 labels=np.zeros(0, dtype=np.int64),
                 n_classes=0,
-                offsets=cfg.offsets(_SIDES[slot.side]),
+                offsets=cfg.offsets(cfg.sides[slot.side]),
                 columns=input_features(BLENDSHAPES[slot.blendshape], cfg.inputs),
                 seed=0,
             )
@@ -388,7 +403,14 @@ def _new_stack(
     cfg: RNNConfig, in_dims: list[int], n_classes: list[int], seeds: list[int] | None
 ) -> batched.StackedLSTM:
     return batched.StackedLSTM(
-        in_dims, n_classes, cfg.hidden, cfg.layers, cfg.dropout, seeds, initialise=seeds is not None
+        in_dims,
+        n_classes,
+        cfg.hidden,
+        cfg.layers,
+        cfg.dropout,
+        seeds,
+        initialise=seeds is not None,
+        bidirectional=cfg.direction == "bidirectional",
     )
 
 
