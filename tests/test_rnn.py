@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -487,3 +488,41 @@ def test_final_retargeter_trains_on_every_window_and_is_cached(tmp_path, monkeyp
     assert sorted(p.suffix for p in tmp_path.iterdir()) == [".json", ".pt"]  # no partial files left
     with pytest.raises(ValueError, match="final_retargeter: window=5 frames is too short"):
         experiments.final_retargeter(replace(cfg, steps=6), run_data=run, window=5, scale=False)
+
+
+def test_prune_cache_keeps_only_what_this_code_can_read(tmp_path, monkeypatch):
+    import os
+    import time
+
+    from retarget_lib import experiments
+
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    run = _run_data()
+    cfg = experiments.thesis_config(blendshapes=("smile",), hidden=100, first_iterations=300)
+    experiments.cross_validate(cfg, run_data=run, profile_name="book")
+    experiments.final_retargeter(cfg, run_data=run, profile_name="book")
+    current = sorted(p.name for p in tmp_path.iterdir())
+    assert len(current) == 3  # a result, and a final model's record and weights
+    (tmp_path / "old.json").write_text(json.dumps({"code": "another version", "folds": []}))
+    (tmp_path / "older.json").write_text(json.dumps({"folds": []}))  # before records noted it
+    (tmp_path / "broken.json").write_text("{")
+    (tmp_path / "old.pt").write_bytes(b"weights of old.json")
+    (tmp_path / "orphan.pt").write_bytes(b"no record, an hour old")
+    (tmp_path / "young.pt").write_bytes(b"no record yet: may be mid-write")
+    (tmp_path / "left.json.tmp").write_text("interrupted")
+    (tmp_path / "writing.json.tmp").write_text("being written")
+    hour_ago = time.time() - 2 * 3600
+    for name in ("orphan.pt", "left.json.tmp"):
+        os.utime(tmp_path / name, (hour_ago, hour_ago))
+    stale = ["broken.json", "left.json.tmp", "old.json", "old.pt", "older.json", "orphan.pt"]
+    listed = experiments.prune_cache(dry_run=True)
+    assert sorted(p.name for p in listed) == stale and len(list(tmp_path.iterdir())) == 11
+    assert listed[tmp_path / "old.pt"] == len(b"weights of old.json")
+    assert sorted(p.name for p in experiments.prune_cache()) == stale
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [*current, "young.pt", "writing.json.tmp"]
+    )
+    assert experiments.cross_validate(cfg, run_data=run, profile_name="book").cached
+    assert experiments.final_retargeter(cfg, run_data=run, profile_name="book").cached
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path / "none yet"))
+    assert experiments.prune_cache() == {}

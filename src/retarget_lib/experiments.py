@@ -40,7 +40,10 @@ configuration, the profile's sizes, the seeds, a fingerprint of the data
 source code the result depends on (:data:`RUNNER_SOURCES`), in ``RETARGET_CACHE`` (default
 ``~/.cache/retarget_lib/experiments``). Chapters that run the same
 configuration share the result; a change of configuration, data or code
-gives a new key, so a stale result is never read.
+gives a new key, so a stale result is never read. Each record also notes
+the code fingerprint it was computed with, so that :func:`prune_cache`
+(``python scripts/prune_cache.py``) can delete what the current code will
+never read again.
 """
 
 from __future__ import annotations
@@ -454,10 +457,53 @@ def _write_json(path: Path, result: CVResult) -> None:
 
 
 def _atomic_json(path: Path, record: dict) -> None:
+    """Write ``record`` with the code fingerprint added, so that readers never see half a file."""
+    record = {**record, "code": code_fingerprint()}
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as f:
         json.dump(record, f)
     os.replace(f.name, path)  # atomic: readers never see half a file
+
+
+def prune_cache(*, dry_run: bool = False, unfinished_after_s: float = 3600.0) -> dict[Path, int]:
+    """Delete what the cache holds that this code can never read again; returns each file's bytes.
+
+    That is every record computed with another :func:`code_fingerprint` (or
+    written before records noted theirs), or that cannot be read; the saved
+    weights of a final model whose record goes or never was written; and
+    ``.tmp`` files that an interrupted run left more than
+    ``unfinished_after_s`` seconds ago (younger ones, and young weights
+    without a record, may still be being written).
+    Results of other checkouts that share the cache go too, so prune from
+    the checkout whose results you want to keep. ``dry_run`` lists the files
+    without deleting them.
+    """
+    folder = cache_dir()
+    if not folder.is_dir():
+        return {}
+    current = code_fingerprint()
+    kept: set[str] = set()
+    doomed: list[Path] = []
+    for record in sorted(folder.glob("*.json")):
+        try:
+            code = json.loads(record.read_text()).get("code")
+        except (OSError, ValueError):
+            code = None  # unreadable: no run will ever use it
+        if code == current:
+            kept.add(record.stem)
+        else:
+            doomed.append(record)
+    cutoff = time.time() - unfinished_after_s
+    for weights in sorted(folder.glob("*.pt")):  # a young one without a record may be mid-write
+        recorded = weights.with_suffix(".json").exists()
+        if weights.stem not in kept and (recorded or weights.stat().st_mtime < cutoff):
+            doomed.append(weights)
+    doomed += [p for p in sorted(folder.glob("*.tmp")) if p.stat().st_mtime < cutoff]
+    sizes = {path: path.stat().st_size for path in doomed}
+    if not dry_run:
+        for path in doomed:
+            path.unlink(missing_ok=True)
+    return sizes
 
 
 def _from_json(record: dict, config: RNNConfig) -> CVResult:

@@ -16,8 +16,10 @@ through a linear layer to class scores; softmax cross-entropy.
 
 Each layer runs through :func:`lstm_layer`, whose backward pass through time
 is written out by hand (checked against autograd and finite differences in
-the tests): on a CPU it trains 1.2 to 1.6 times as fast as letting autograd
-record every operation, and prediction runs the gates in place.
+the tests), and prediction works out the gates in place: on this book's
+2-core CPU that trains 1.2 to 1.7 times as fast as letting autograd record
+every operation, and predicts up to twice as fast
+(``benchmarks/bench_rnn_versions.py``).
 
 Models of different sizes share one stack by padding: a model with fewer
 input features reads zero columns (their weights get zero gradients and stay
@@ -42,8 +44,9 @@ FORGET_BIAS = 1.0
 
 CHUNK_FLOATS = 2**20
 """Gate values per time step that prediction works on at once (4 MB in float32):
-small enough to stay in a CPU core's cache, which makes prediction about 1.4
-times as fast here as chunks sixteen times the size."""
+small enough to stay in a CPU core's cache. For the best setup that predicts
+about 1.3 times as fast here as chunks of 2048 frames
+(``benchmarks/bench_rnn_versions.py``)."""
 
 
 def lstm_layer(pre: torch.Tensor, w_h: torch.Tensor, *, scratch: bool = False) -> torch.Tensor:
@@ -305,6 +308,8 @@ class StackedLSTM(nn.Module):
         exactly).
         """
         if self.bidirectional:
+            if first_inputs is not None:
+                raise ValueError("a bidirectional stack projects its own inputs: no first_inputs")
             return self._both_ways(x, generator)
         seq = x
         for k, w_h in enumerate(self.hidden_kernels):
