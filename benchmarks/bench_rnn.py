@@ -25,7 +25,7 @@ import torch
 
 from retarget_lib import experiments
 from retarget_lib.rnn import RNNConfig, RNNRetargeter
-from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, step_flops, train, train_one_by_one
+from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, train, train_one_by_one, window_flops
 
 
 def matmul_gflops(size: int = 2048, repeats: int = 5) -> float:
@@ -65,7 +65,7 @@ def training(models: int, hidden: int, layers: int, batch: int, iterations: int,
     train_one_by_one(loop, specs[:loop_models], feats, iterations=iterations, batch=batch)
     loop_s = (time.perf_counter() - t0) * models / loop_models
     flops = (
-        3.0 * step_flops(n_in, hidden, layers) * steps * batch * iterations * models
+        3.0 * window_flops(n_in, hidden, layers, steps) * batch * iterations * models
     )  # + backward
     print(
         f"  {models} models, {hidden} units x {layers}, batch {batch}, {iterations} iterations: "

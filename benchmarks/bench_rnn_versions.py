@@ -139,10 +139,10 @@ def prediction(old: types.ModuleType, repeats: int) -> None:
             {
                 "previous": functools.partial(predict_with, old, before, frames),
                 "this": functools.partial(rnn.predict, frames),
-                "big": functools.partial(predict_with, this, rnn, frames, 2048),
+                "chunks of 2048": functools.partial(predict_with, this, rnn, frames, 2048),
             },
         )
-        big = times["big"]
+        big = times["chunks of 2048"]
         gap = np.nanmax(np.abs(out["previous"] - out["this"]))
         print(
             f"  {label}: previous {times['previous']:.2f} s, this {times['this']:.2f} s, "
