@@ -1,17 +1,20 @@
 """Benchmark: the RNN's stacked LSTM against an earlier version of itself, and prediction's chunk size.
 
 Baseline: ``retarget_lib/rnn/batched.py`` as it was at an earlier commit
-(default ``6c9e798``, the last one whose LSTM layer was recorded by autograd
-operation by operation, gathered inputs with fancy indexing and predicted in
-chunks of 2048 frames). It is read with ``git show`` and loaded as a module
-of its own, so both versions run in this process, in turn, on the same data;
-each time is the best of ``--repeats``.
+(default ``23f3140``, the last one whose LSTM steps ran as torch operations
+only; ``6c9e798`` is the last whose layer autograd recorded operation by
+operation). It is read with ``git show`` and loaded as a module of its own,
+so the versions run in this process, in turn, on the same data; each time
+is the best of ``--repeats``. This version runs twice: with its compiled
+gate arithmetic (:mod:`retarget_lib.rnn.kernel`) and with torch's
+operations for the same steps ("torch steps").
 
 * Training: ``train`` on stacks of the sizes the book's chapters use (40
   models, batch 100, 60 iterations).
 * Prediction: a retargeter of the 5.3.1 and of the best setup at book sizes
   predicting 12 000 frames; the old version gets the same weights. The
-  printed weight difference shows that both predict the same.
+  printed weight difference shows how far apart their predictions are
+  (float32 rounding can move an argmax between neighbouring classes).
 * Chunks: this version's prediction with its default chunks
   (``CHUNK_FLOATS``) against chunks of 2048 frames.
 
@@ -35,7 +38,7 @@ import numpy as np
 import torch
 
 from retarget_lib import experiments
-from retarget_lib.rnn import RNNRetargeter
+from retarget_lib.rnn import RNNRetargeter, kernel
 from retarget_lib.rnn import model as rnn_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,6 +68,25 @@ def best_in_turn(repeats: int, runs: dict[str, Callable[[], object]]) -> dict[st
     return {name: min(values) for name, values in times.items()}
 
 
+def torch_steps(run: Callable[[], object]) -> Callable[[], object]:
+    """``run`` with this version's LSTM steps as torch operations instead of the compiled kernel."""
+
+    def wrapped() -> object:
+        kernel.set_enabled(False)
+        try:
+            return run()
+        finally:
+            kernel.set_enabled(True)
+
+    return wrapped
+
+
+def ratios(times: dict[str, float]) -> str:
+    """Each run's time and how many times faster than the previous version it ran."""
+    base = times["previous"]
+    return ", ".join(f"{name} {t:.2f} s ({base / t:.2f}x)" for name, t in times.items())
+
+
 def train_once(module: types.ModuleType, shape: tuple, specs: list, feats: torch.Tensor) -> None:
     """Train a fresh stack of ``shape`` (input sizes, class counts, units, layers) with ``module``."""
     stack = module.StackedLSTM(*shape, seeds=list(range(len(specs))))
@@ -92,11 +114,10 @@ def training(old: types.ModuleType, repeats: int) -> None:
                 for i in range(models)
             ]
             runs[name] = functools.partial(train_once, module, shape, specs, feats)
+        runs["torch steps"] = torch_steps(runs["this"])
         times = best_in_turn(repeats, runs)
         print(
-            f"  {models} models, {steps} steps, {width} inputs, {hidden} units x {layers}: "
-            f"previous {times['previous']:.2f} s, this {times['this']:.2f} s, "
-            f"{times['previous'] / times['this']:.2f}x"
+            f"  {models} models, {steps} steps, {width} inputs, {hidden} units x {layers}: {ratios(times)}"
         )
 
 
@@ -139,21 +160,23 @@ def prediction(old: types.ModuleType, repeats: int) -> None:
             {
                 "previous": functools.partial(predict_with, old, before, frames),
                 "this": functools.partial(rnn.predict, frames),
+                "torch steps": torch_steps(functools.partial(rnn.predict, frames)),
                 "chunks of 2048": functools.partial(predict_with, this, rnn, frames, 2048),
             },
         )
-        big = times["chunks of 2048"]
+        big = times.pop("chunks of 2048")
         gap = np.nanmax(np.abs(out["previous"] - out["this"]))
+        share = np.mean(np.abs(out["previous"] - out["this"]) > 0)
         print(
-            f"  {label}: previous {times['previous']:.2f} s, this {times['this']:.2f} s, "
-            f"{times['previous'] / times['this']:.2f}x (largest weight difference {gap:g}); "
-            f"this version with chunks of 2048 frames {big:.2f} s, {big / times['this']:.2f}x its default"
+            f"  {label}: {ratios(times)}; weights that differ from the previous version's: "
+            f"{100 * share:.3f} %, by at most {gap:g}; "
+            f"chunks of 2048 frames {big:.2f} s, {big / times['this']:.2f}x the default"
         )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--against", default="6c9e798", help="commit of the baseline")
+    parser.add_argument("--against", default="23f3140", help="commit of the baseline")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     torch.manual_seed(0)

@@ -16,8 +16,11 @@
 #     libglu1-mesa (which pyrender's import needs through pyglet), through apt
 #     when missing; where apt cannot run, a message says what to install and
 #     rendering falls back to EGL on Mesa (llvmpipe) if that is present.
-#  5. A smoke test that renders one frame offscreen and says which platform did.
-#  6. With --browser (scripts/test.sh passes it): Debian's chromium, which the
+#  5. A C compiler for the LSTM kernel (Debian's gcc through apt when none is
+#     found; without one, training falls back to slower torch operations).
+#  6. Smoke tests: one frame rendered offscreen (saying which platform did it),
+#     and which LSTM kernel runs ("c" compiled, or "torch").
+#  7. With --browser (scripts/test.sh passes it): Debian's chromium, which the
 #     browser test drives through Playwright, installed through apt when missing.
 set -euo pipefail
 BROWSER=0
@@ -106,10 +109,19 @@ if [ ${#missing[@]} -gt 0 ]; then
     fi
 fi
 
-# --- 5. Smoke test of the renderer --------------------------------------------
-"$VENV/bin/python" -m retarget_lib.render --check >&2
+# --- 5. A C compiler for the LSTM kernel (retarget_lib/rnn/kernel.py) ----------
+# Without one, training runs the same formulas as torch operations, more slowly
+# and rounded differently, so the chapters' stored digits would not all match.
+if [ -z "${CC:-}" ] && ! command -v cc >/dev/null 2>&1 && ! command -v gcc >/dev/null 2>&1; then
+    say "no C compiler; installing Debian's gcc for the LSTM kernel"
+    apt_install gcc libc6-dev || say "could not run apt-get as root: install gcc (sudo apt-get install gcc)"
+fi
 
-# --- 6. Chromium for the browser test -------------------------------------------
+# --- 6. Smoke tests: the renderer, and which LSTM kernel runs ------------------
+"$VENV/bin/python" -m retarget_lib.render --check >&2
+"$VENV/bin/python" -c 'from retarget_lib.rnn import kernel; print(f"[setup] LSTM steps: {kernel.name()}")' >&2
+
+# --- 7. Chromium for the browser test -------------------------------------------
 if [ "$BROWSER" -eq 1 ] && [ -z "${RETARGET_CHROMIUM:-}" ] && ! command -v chromium >/dev/null 2>&1; then
     say "installing Debian's chromium for the browser test (tests/browser)"
     apt_install chromium || say "could not run apt-get as root: install chromium (sudo apt-get install chromium) or set RETARGET_CHROMIUM"

@@ -37,7 +37,8 @@ before testing it on the held-out sequences; it is cached like a result.
 **The cache.** A result is stored as JSON under a key made of the
 configuration, the profile's sizes, the seeds, a fingerprint of the data
 (the cleaned frames, the targets and the labels) and a fingerprint of the
-source code the result depends on (:data:`RUNNER_SOURCES`), in ``RETARGET_CACHE`` (default
+source code the result depends on (:data:`RUNNER_SOURCES`) and which LSTM kernel ran
+(:func:`retarget_lib.rnn.kernel.name`), in ``RETARGET_CACHE`` (default
 ``~/.cache/retarget_lib/experiments``). Chapters that run the same
 configuration share the result; a change of configuration, data or code
 gives a new key, so a stale result is never read. Each record also notes
@@ -62,7 +63,7 @@ import numpy as np
 from . import cost, data, protocol
 from .markers import BLENDSHAPES, input_features
 from .rig import Rig
-from .rnn import RNNConfig, RNNRetargeter, fit_many
+from .rnn import RNNConfig, RNNRetargeter, fit_many, kernel
 from .rnn.batched import window_flops
 from .rnn.quantise import to_integers
 
@@ -233,7 +234,9 @@ def book_data() -> RunData:
 
 
 RUNNER_SOURCES = ("experiments.py", "protocol.py", "cost.py", "rig.py", "markers.py", "rnn")
-"""The sources a result depends on once its data are fixed (the data have their own fingerprint).
+"""The sources a result depends on once its data are fixed (the data have their own fingerprint):
+Python and C files. Whether the LSTM steps ran compiled or as torch operations
+(:func:`retarget_lib.rnn.kernel.name`), which rounds differently, is part of the key too.
 
 Reading, cleaning and solving the session are covered by the data
 fingerprint (:class:`RunData`); the book's tables, plots, renderer and the
@@ -248,7 +251,12 @@ def code_fingerprint() -> str:
     root = Path(__file__).parent
     for name in RUNNER_SOURCES:
         source = root / name
-        for path in sorted(source.rglob("*.py")) if source.is_dir() else [source]:
+        files = (
+            [p for p in source.rglob("*") if p.suffix in (".py", ".c")]
+            if source.is_dir()
+            else [source]
+        )
+        for path in sorted(files):
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -319,6 +327,7 @@ def _key(
             "window": window,
             "data": fingerprint,
             "code": code_fingerprint(),
+            "kernel": kernel.name(),
         },
         sort_keys=True,
     )

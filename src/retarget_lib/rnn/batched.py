@@ -39,6 +39,8 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
+from . import kernel
+
 FORGET_BIAS = 1.0
 """Added to the forget gate's pre-activation, as TensorFlow's ``BasicLSTMCell`` does."""
 
@@ -68,15 +70,24 @@ def lstm_layer(pre: torch.Tensor, w_h: torch.Tensor, *, scratch: bool = False) -
 
 
 def _layer_forward(
-    pre: torch.Tensor, w_h: torch.Tensor, acts: torch.Tensor | None, *, scratch: bool = False
+    pre: torch.Tensor,
+    w_h: torch.Tensor,
+    acts: torch.Tensor | None,
+    *,
+    scratch: bool = False,
+    tanh_cells: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Hidden states ``(M, S, B, H)`` of one layer, and its cell states ``(S, M, B, H)`` if kept.
 
     With ``acts`` ``(S, M, B, 4H)`` given, each step's activated gates
     (``sigmoid(i), tanh(j), sigmoid(f), sigmoid(o)``) and cell state are
     kept for the backward pass; without, they are dropped after use (and
-    with ``scratch``, computed in ``pre``).
+    with ``scratch``, computed in ``pre``). The compiled kernel, where it
+    runs (:func:`kernel.active`), also keeps ``tanh(c)`` in ``tanh_cells``
+    ``(S, M, B, H)``.
     """
+    if kernel.active(pre):
+        return _kernel_forward(pre, w_h, acts, tanh_cells, scratch=scratch)
     m, steps, b, four = pre.shape
     hid = four // 4
     hs = pre.new_empty(m, steps, b, hid)
@@ -106,6 +117,37 @@ def _layer_forward(
     return hs, cells
 
 
+def _kernel_forward(
+    pre: torch.Tensor,
+    w_h: torch.Tensor,
+    acts: torch.Tensor | None,
+    tanh_cells: torch.Tensor | None,
+    *,
+    scratch: bool,
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """:func:`_layer_forward` with each step's gate arithmetic in one compiled pass."""
+    pre = pre.contiguous()  # the kernel reads rows of 4H contiguous gates
+    m, steps, b, four = pre.shape
+    hid = four // 4
+    hs = pre.new_empty(m, steps, b, hid)
+    cells = pre.new_empty(steps if acts is not None else 1, m, b, hid)
+    rec = pre.new_empty(m, b, four) if steps > 1 else None
+    gates = None if acts is not None or scratch else pre.new_empty(m, b, four)
+    for t in range(steps):
+        if t:
+            torch.bmm(hs[:, t - 1], w_h, out=rec)
+        if acts is not None:
+            out, c_prev, c = acts[t], (cells[t - 1] if t else None), cells[t]
+        else:  # one cell state, updated in place
+            out = pre[:, t] if gates is None else gates
+            c_prev, c = (cells[0] if t else None), cells[0]
+        kernel.forward_step(
+            pre[:, t], rec if t else None, out, c_prev, c,
+            None if tanh_cells is None else tanh_cells[t], hs[:, t],
+        )  # fmt: skip
+    return hs, (cells if acts is not None else None)
+
+
 class _LSTMLayer(torch.autograd.Function):
     """:func:`lstm_layer` with its backward pass through time written out."""
 
@@ -114,14 +156,17 @@ class _LSTMLayer(torch.autograd.Function):
         """Hidden states ``(M, S, B, H)``, keeping what the backward pass needs."""
         m, steps, b, four = pre.shape
         acts = pre.new_empty(steps, m, b, four)
-        hs, cells = _layer_forward(pre, w_h, acts)
-        ctx.save_for_backward(w_h, acts, cells, hs)
+        tanh_cells = pre.new_empty(steps, m, b, four // 4) if kernel.active(pre) else None
+        hs, cells = _layer_forward(pre, w_h, acts, tanh_cells=tanh_cells)
+        ctx.save_for_backward(w_h, acts, cells, hs, tanh_cells)
         return hs
 
     @staticmethod
     def backward(ctx, grad_hs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Gradients of ``pre`` and ``w_h`` from that of the hidden states, step by step backwards."""
-        w_h, acts, cells, hs = ctx.saved_tensors
+        w_h, acts, cells, hs, tanh_cells = ctx.saved_tensors
+        if tanh_cells is not None:
+            return _kernel_backward(grad_hs, w_h, acts, cells, hs, tanh_cells)
         steps, m, b, four = acts.shape
         hid = four // 4
         d_pre = acts.new_empty(m, steps, b, four)  # filled step by step
@@ -158,6 +203,39 @@ class _LSTMLayer(torch.autograd.Function):
             else:
                 gf.zero_()  # no previous cell state, so f has no effect
         return d_pre, d_wh
+
+
+def _kernel_backward(
+    grad_hs: torch.Tensor,
+    w_h: torch.Tensor,
+    acts: torch.Tensor,
+    cells: torch.Tensor,
+    hs: torch.Tensor,
+    tanh_cells: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """:meth:`_LSTMLayer.backward` with each step's gate arithmetic in one compiled pass.
+
+    The hidden kernel's gradient is one product over all steps at the end.
+    """
+    steps, m, b, four = acts.shape
+    hid = four // 4
+    grad_hs = grad_hs.contiguous()
+    d_pre = acts.new_empty(m, steps, b, four)
+    dc = acts.new_empty(m, b, hid)
+    dh = acts.new_empty(m, b, hid) if steps > 1 else None
+    w_t = w_h.transpose(1, 2)
+    for t in reversed(range(steps)):
+        later = t + 1 < steps
+        kernel.backward_step(
+            acts[t], cells[t - 1] if t else None, tanh_cells[t], grad_hs[:, t],
+            dh if later else None, dc, later, d_pre[:, t],
+        )  # fmt: skip
+        if t:
+            torch.bmm(d_pre[:, t], w_t, out=dh)
+    if steps == 1:
+        return d_pre, torch.zeros_like(w_h)
+    before = hs[:, :-1].reshape(m, -1, hid).transpose(1, 2)  # h_0 .. h_{S-2}, model by model
+    return d_pre, torch.bmm(before, d_pre[:, 1:].reshape(m, -1, four))
 
 
 @dataclass(frozen=True, eq=False)

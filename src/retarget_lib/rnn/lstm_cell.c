@@ -1,0 +1,122 @@
+/* One time step of many stacked LSTM layers, forwards and backwards, in one pass.
+ *
+ * retarget_lib.rnn.kernel compiles this file at first use and calls it through
+ * ctypes; retarget_lib.rnn.batched uses it for float32 tensors on the CPU. The
+ * matrix products stay in torch: this file does only the per-element gate
+ * arithmetic, which torch runs as about ten separate passes per step forwards
+ * and twenty backwards, each reading and writing whole tensors.
+ *
+ * Shapes: M models, B examples, H hidden units; gates in TensorFlow's order
+ * i, j, f, o, so a row of gates holds 4H values. A tensor "with model stride"
+ * is (M, B, K) with its rows (b) K apart and its models `*_ms` apart; the
+ * others are contiguous (M, B, K).
+ *
+ * The formulas are batched.py's: c = c_prev sigmoid(f) + sigmoid(i) tanh(j),
+ * h = tanh(c) sigmoid(o), the forget bias being already in the inputs.
+ */
+#include <math.h>
+#include <string.h>
+
+/* e^x - 1 for float32, to about 2e-7 relative, with no library call, so that
+ * the loops below vectorise with any C compiler. x = n ln 2 + r with n an
+ * integer and |r| <= ln(2) / 2 (ln 2 in two parts, so that r is exact);
+ * e^r - 1 = r (1 + r/2! + ... + r^6/7!), whose first neglected term is
+ * below 6e-9; then e^x - 1 = 2^n (e^r - 1) + (2^n - 1), 2^n built from its
+ * exponent bits. Working with e^x - 1 rather than e^x keeps tanh accurate
+ * near 0. Arguments are clamped to +-87, where float32's e^x ends. */
+static inline float exp_minus_1(float x) {
+    x = x < -87.0f ? -87.0f : (x > 87.0f ? 87.0f : x);
+    float n = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f; /* round(x / ln 2) */
+    float r = fmaf(n, -0.693145751953125f, x);
+    r = fmaf(n, -1.4286068203094172e-06f, r);
+    float p = 1.0f / 5040.0f;
+    p = fmaf(p, r, 1.0f / 720.0f);
+    p = fmaf(p, r, 1.0f / 120.0f);
+    p = fmaf(p, r, 1.0f / 24.0f);
+    p = fmaf(p, r, 1.0f / 6.0f);
+    p = fmaf(p, r, 0.5f);
+    p = fmaf(p, r, 1.0f);
+    int bits = ((int)n + 127) << 23;
+    float scale;
+    memcpy(&scale, &bits, sizeof scale);
+    return fmaf(scale, r * p, scale - 1.0f);
+}
+
+static inline float sigmoid(float x) { return 1.0f / (2.0f + exp_minus_1(-x)); }
+
+static inline float tanh_(float x) {
+    float e = exp_minus_1(2.0f * x);
+    return e / (e + 2.0f);
+}
+
+/* pre: the input product of step t (model stride); rec: h_{t-1} W_h, contiguous,
+ * or NULL at the first step. Writes the activated gates to acts (model stride;
+ * may be pre itself), the cell state to c (may be c_prev), tanh(c) to tc
+ * unless NULL, and h to h (model stride). */
+void lstm_forward_step(const float *pre, long pre_ms, const float *rec, float *acts, long acts_ms,
+                       const float *c_prev, float *c, float *tc, float *h, long h_ms, long M,
+                       long B, long H) {
+#pragma omp parallel for collapse(2) if (M * B * H > 16384)
+    for (long m = 0; m < M; m++) {
+        for (long b = 0; b < B; b++) {
+            const float *p = pre + m * pre_ms + b * 4 * H;
+            const float *q = rec ? rec + (m * B + b) * 4 * H : 0;
+            float *a = acts + m * acts_ms + b * 4 * H;
+            float *hr = h + m * h_ms + b * H;
+            long r = (m * B + b) * H;
+#pragma omp simd
+            for (long k = 0; k < H; k++) {
+                float gi = p[k], gj = p[H + k], gf = p[2 * H + k], go = p[3 * H + k];
+                if (q) {
+                    gi += q[k];
+                    gj += q[H + k];
+                    gf += q[2 * H + k];
+                    go += q[3 * H + k];
+                }
+                float i = sigmoid(gi), j = tanh_(gj), f = sigmoid(gf), o = sigmoid(go);
+                float cv = i * j + (c_prev ? f * c_prev[r + k] : 0.0f);
+                float t = tanh_(cv);
+                a[k] = i;
+                a[H + k] = j;
+                a[2 * H + k] = f;
+                a[3 * H + k] = o;
+                c[r + k] = cv;
+                if (tc) tc[r + k] = t;
+                hr[k] = t * o;
+            }
+        }
+    }
+}
+
+/* The gradient of step t's gate pre-activations, dg (model stride), from the
+ * gradient reaching its h: gh (model stride) plus dh (contiguous; NULL for
+ * none). dc carries the gradient of the cell state from step t + 1 (read only
+ * if dc_set) and leaves with that of c_{t-1}. acts and tc are what the forward
+ * step wrote; c_prev is NULL at the first step. */
+void lstm_backward_step(const float *acts, const float *c_prev, const float *tc, const float *gh,
+                        long gh_ms, const float *dh, float *dc, int dc_set, float *dg, long dg_ms,
+                        long M, long B, long H) {
+#pragma omp parallel for collapse(2) if (M * B * H > 16384)
+    for (long m = 0; m < M; m++) {
+        for (long b = 0; b < B; b++) {
+            const float *a = acts + (m * B + b) * 4 * H;
+            const float *g = gh + m * gh_ms + b * H;
+            float *d = dg + m * dg_ms + b * 4 * H;
+            long r = (m * B + b) * H;
+#pragma omp simd
+            for (long k = 0; k < H; k++) {
+                float i = a[k], j = a[H + k], f = a[2 * H + k], o = a[3 * H + k];
+                float t = tc[r + k];
+                float grad_h = g[k] + (dh ? dh[r + k] : 0.0f);
+                float u = grad_h * o;                       /* reaches tanh(c) */
+                float v = u * t;                            /* reaches o */
+                float grad_c = (dc_set ? dc[r + k] : 0.0f) + u - v * t;
+                d[k] = grad_c * j * i * (1.0f - i);
+                d[H + k] = grad_c * i * (1.0f - j * j);
+                d[2 * H + k] = c_prev ? grad_c * c_prev[r + k] * f * (1.0f - f) : 0.0f;
+                d[3 * H + k] = v * (1.0f - o);
+                dc[r + k] = grad_c * f;
+            }
+        }
+    }
+}

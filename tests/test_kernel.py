@@ -1,0 +1,141 @@
+"""The compiled LSTM step (rnn/lstm_cell.c through rnn/kernel.py) against torch's arithmetic."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from retarget_lib.rnn import kernel
+from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, lstm_layer, train
+
+needs_kernel = pytest.mark.skipif(
+    kernel._compiler() is None, reason="no C compiler: the LSTM steps run as torch operations"
+)
+
+
+@pytest.fixture
+def torch_steps():
+    """Run the LSTM steps as torch operations for the duration of a block."""
+
+    class Switch:
+        def __enter__(self):
+            kernel.set_enabled(False)
+
+        def __exit__(self, *exc):
+            kernel.set_enabled(True)
+
+    return Switch()
+
+
+def _reference(pre: torch.Tensor, w_h: torch.Tensor) -> torch.Tensor:
+    """The layer in float64 with plain operations, for autograd to differentiate."""
+    hid = w_h.shape[1]
+    h = c = None
+    out = []
+    for t in range(pre.shape[1]):
+        g = pre[:, t] if h is None else pre[:, t] + torch.bmm(h, w_h)
+        i, j, f, o = g.split(hid, dim=2)
+        c = torch.sigmoid(i) * torch.tanh(j) + (0 if c is None else c * torch.sigmoid(f))
+        h = torch.tanh(c) * torch.sigmoid(o)
+        out.append(h)
+    return torch.stack(out, dim=1)
+
+
+@needs_kernel
+def test_the_kernel_is_built_and_runs_where_there_is_a_compiler(tmp_path):
+    assert kernel.name() == "c"
+    assert kernel.active(torch.zeros(1)) and not kernel.active(torch.zeros(1, dtype=torch.float64))
+    first = kernel.build(kernel._compiler(), tmp_path)
+    again = kernel.build(kernel._compiler(), tmp_path)
+    assert first == again and first.parent == tmp_path  # built once, then found
+
+
+def test_a_compiler_that_fails_is_named_with_its_message(tmp_path):
+    with pytest.raises(RuntimeError, match=r"lstm_cell\.c"):
+        kernel.build("false", tmp_path)
+    assert not list(tmp_path.glob("*.so"))  # nothing half-built is left to load
+
+
+@needs_kernel
+@pytest.mark.parametrize(
+    ("steps", "models", "batch", "hidden"), [(1, 3, 7, 5), (2, 4, 33, 32), (6, 2, 100, 17)]
+)
+def test_kernel_steps_match_float64_arithmetic_forwards_and_backwards(steps, models, batch, hidden):
+    gen = torch.Generator().manual_seed(steps)
+    pre = 3 * torch.randn(models, steps, batch, 4 * hidden, generator=gen)  # gates up to saturation
+    w_h = 0.5 * torch.randn(models, hidden, 4 * hidden, generator=gen)
+    upstream = torch.randn(models, steps, batch, hidden, generator=gen)
+    exact = [t.double().requires_grad_() for t in (pre, w_h)]
+    expected = _reference(*exact)
+    grads = torch.autograd.grad(expected, exact, upstream.double(), materialize_grads=True)
+    ours = [t.clone().requires_grad_() for t in (pre, w_h)]
+    out = lstm_layer(*ours)
+    got = torch.autograd.grad(out, ours, upstream)
+    torch.testing.assert_close(out.double(), expected, rtol=0, atol=1e-6)
+    for g, e in zip(got, grads, strict=True):
+        torch.testing.assert_close(g.double(), e, rtol=1e-5, atol=1e-5 * float(e.abs().max()))
+    with torch.no_grad():  # prediction, in place and not
+        torch.testing.assert_close(lstm_layer(pre.clone(), w_h, scratch=True), out.detach())
+        torch.testing.assert_close(lstm_layer(pre, w_h), out.detach())
+
+
+@needs_kernel
+def test_extreme_gate_values_saturate_instead_of_overflowing():
+    pre = torch.tensor([-1e4, -100.0, -88.0, 0.0, 88.0, 100.0, 1e4, 1e-30]).repeat_interleave(4)
+    pre = pre.reshape(1, 1, 8, 4)  # hidden 1: each row is one value in all four gates
+    h = lstm_layer(pre, torch.zeros(1, 1, 4))
+    exact = _reference(pre.double(), torch.zeros(1, 1, 4, dtype=torch.float64))
+    assert torch.isfinite(h).all()
+    torch.testing.assert_close(h.double(), exact, rtol=0, atol=1e-7)
+
+
+@needs_kernel
+def test_loading_the_kernel_keeps_subnormal_numbers():
+    kernel.name()  # loaded
+    tiny = np.float32(1e-45)
+    assert tiny * np.float32(1.0) > 0 and torch.tensor(1e-40) * 1 > 0  # no flush-to-zero
+
+
+@needs_kernel
+def test_a_stack_trains_the_same_with_the_kernel_or_torch_steps(torch_steps):
+    gen = np.random.default_rng(0)
+    feats = torch.cat([torch.randn(200, 6), torch.zeros(200, 1)], dim=1)
+    specs = [
+        ModelSpec(
+            np.arange(10, 190), gen.integers(0, 3, 180), 3, np.arange(-3, 1), np.arange(c), seed
+        )
+        for c, seed in ((6, 1), (4, 2))
+    ]
+
+    def trained(bidirectional: bool) -> list[torch.Tensor]:
+        offsets = np.arange(-2, 3) if bidirectional else None
+        run = [
+            ModelSpec(
+                s.middles, s.labels, 3, offsets if bidirectional else s.offsets, s.columns, s.seed
+            )
+            for s in specs
+        ]
+        stack = StackedLSTM(
+            [6, 4], [3, 3], hidden=8, layers=2, seeds=[1, 2], bidirectional=bidirectional
+        )
+        losses = train(stack, run, feats, iterations=30, batch=16)
+        return [torch.tensor(losses), *(p.detach() for p in stack.parameters())]
+
+    for bidirectional in (False, True):
+        ours = trained(bidirectional)
+        with torch_steps:
+            theirs = trained(bidirectional)
+        for a, b in zip(ours, theirs, strict=True):
+            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
+@needs_kernel
+def test_a_tensor_of_the_wrong_layout_is_refused_by_name():
+    gates, states = torch.zeros(2, 3, 8), torch.zeros(2, 3, 2)
+    with pytest.raises(ValueError, match="c_prev"):
+        kernel.forward_step(gates, None, gates, states.double(), states, None, states)
+    with pytest.raises(ValueError, match="grad_h"):
+        kernel.backward_step(
+            gates, None, states, torch.zeros(2, 3, 4)[..., ::2], None, states, False, gates
+        )
