@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import replace
 
 import numpy as np
@@ -511,12 +512,16 @@ def test_prune_cache_keeps_only_what_this_code_can_read(tmp_path, monkeypatch):
     (tmp_path / "young.pt").write_bytes(b"no record yet: may be mid-write")
     (tmp_path / "left.json.tmp").write_text("interrupted")
     (tmp_path / "writing.json.tmp").write_text("being written")
+    (tmp_path / "corpus-olddatacode-0123.npz").write_bytes(b"a corpus other code stored")
+    kept = f"corpus-{experiments._fingerprint(experiments.DATA_SOURCES)}-0123.npz"
+    (tmp_path / kept).write_bytes(b"this code's corpus")
+    current.append(kept)
     hour_ago = time.time() - 2 * 3600
     for name in ("orphan.pt", "left.json.tmp"):
         os.utime(tmp_path / name, (hour_ago, hour_ago))
-    stale = ["broken.json", "left.json.tmp", "old.json", "old.pt", "older.json", "orphan.pt"]
+    stale = ["broken.json", "corpus-olddatacode-0123.npz", "left.json.tmp", "old.json", "old.pt", "older.json", "orphan.pt"]  # fmt: skip
     listed = experiments.prune_cache(dry_run=True)
-    assert sorted(p.name for p in listed) == stale and len(list(tmp_path.iterdir())) == 11
+    assert sorted(p.name for p in listed) == stale and len(list(tmp_path.iterdir())) == 13
     assert listed[tmp_path / "old.pt"] == len(b"weights of old.json")
     assert sorted(p.name for p in experiments.prune_cache()) == stale
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
@@ -526,3 +531,29 @@ def test_prune_cache_keeps_only_what_this_code_can_read(tmp_path, monkeypatch):
     assert experiments.final_retargeter(cfg, run_data=run, profile_name="book").cached
     monkeypatch.setenv("RETARGET_CACHE", str(tmp_path / "none yet"))
     assert experiments.prune_cache() == {}
+
+
+def test_the_book_corpus_is_stored_and_rebuilt_when_its_files_change(tmp_path, monkeypatch):
+    from retarget_lib import experiments
+
+    run = _run_data()
+    path = tmp_path / "corpus.npz"
+    assert experiments._read_run_data(path) is None  # none yet
+    experiments._write_run_data(path, run)
+    back = experiments._read_run_data(path)
+    assert back.fingerprint == run.fingerprint and back.corpus.names == run.corpus.names
+    for name in ("frames", "weights", "labels", "dialog"):
+        a, b = getattr(run.corpus, name), getattr(back.corpus, name)
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert np.array_equal(back.rig.deltas, run.rig.deltas) and back.corpus.fps == run.corpus.fps
+    path.write_bytes(b"not an npz")
+    assert experiments._read_run_data(path) is None  # unreadable: built again
+    session = tmp_path / "session"
+    (session / "Session1").mkdir(parents=True)
+    take = session / "Session1" / "take.txt"
+    take.write_text("1 2 3")
+    before = experiments._files_key(session)
+    assert experiments._files_key(session) == before
+    take.write_text("1 2 4")
+    os.utime(take, ns=(1, 1))  # same size, other time: a new key
+    assert experiments._files_key(session) != before

@@ -225,12 +225,69 @@ class RunData:
         return cls(corpus, rig, digest.hexdigest()[:16])
 
 
+DATA_SOURCES = ("data.py", "iemocap.py", "clean.py", "solve.py", "rig.py", "protocol.py", "markers.py", "synth.py", "experiments.py")  # fmt: skip
+"""The sources that read, clean and solve the book's session: the key of its stored corpus."""
+
+
 @cache
 def book_data() -> RunData:
-    """The book's session (``retarget_lib.data``), cleaned and solved, once per process."""
+    """The book's session (``retarget_lib.data``), cleaned and solved: once per process, kept on disk.
+
+    Reading, cleaning and solving the session takes about 9 s here, which
+    every chapter would pay again; the result is stored in the cache folder
+    as ``corpus-<code>-<files>.npz``, under a fingerprint of
+    :data:`DATA_SOURCES` and one of the session's files (their names, sizes
+    and modification times), so that editing either builds it anew.
+    """
+    root = data.session_root()
+    path = cache_dir() / f"corpus-{_fingerprint(DATA_SOURCES)}-{_files_key(root)}.npz"
+    stored = _read_run_data(path)
+    if stored is not None:
+        return stored
     session = data.book_session()
     rig = data.book_rig(session)
-    return RunData.of(protocol.Corpus.from_session(session, rig), rig)
+    run = RunData.of(protocol.Corpus.from_session(session, rig), rig)
+    _write_run_data(path, run)
+    return run
+
+
+def _files_key(root: Path) -> str:
+    """A hash of the names, sizes and modification times of every file under ``root``."""
+    digest = hashlib.sha256(str(root.resolve()).encode())
+    for path in sorted(p for p in root.rglob("*") if p.is_file()):
+        stat = path.stat()
+        digest.update(
+            f"{path.relative_to(root).as_posix()}:{stat.st_size}:{stat.st_mtime_ns}".encode()
+        )
+    return digest.hexdigest()[:16]
+
+
+def _write_run_data(path: Path, run: RunData) -> None:
+    """Store ``run`` as an ``.npz`` (written to a temporary file, then renamed into place)."""
+    c = run.corpus
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as f:
+        np.savez(
+            f, frames=c.frames, weights=c.weights, labels=c.labels.astype(str), dialog=c.dialog,
+            names=np.array(c.names, dtype=str), fps=c.fps, neutral=run.rig.neutral,
+            deltas=run.rig.deltas, rig_names=np.array(run.rig.names, dtype=str),
+            fingerprint=run.fingerprint,
+        )  # fmt: skip
+    os.replace(f.name, path)
+
+
+def _read_run_data(path: Path) -> RunData | None:
+    """The :class:`RunData` stored at ``path``; None when there is none or it cannot be read."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            corpus = protocol.Corpus(
+                frames=z["frames"], weights=z["weights"], labels=z["labels"],
+                dialog=z["dialog"], names=tuple(z["names"].tolist()), fps=float(z["fps"]),
+            )  # fmt: skip
+            rig = Rig(z["neutral"], z["deltas"], tuple(z["rig_names"].tolist()))
+            return RunData(corpus, rig, str(z["fingerprint"]))
+    except (OSError, ValueError, KeyError):  # none yet, or unreadable: build it again
+        return None
 
 
 RUNNER_SOURCES = ("experiments.py", "protocol.py", "cost.py", "rig.py", "markers.py", "rnn")
@@ -247,9 +304,15 @@ RBFN do not touch an RNN result, so editing them keeps the cache.
 @cache
 def code_fingerprint() -> str:
     """A hash of :data:`RUNNER_SOURCES`: a change to any of them gives new cache keys."""
+    return _fingerprint(RUNNER_SOURCES)
+
+
+@cache
+def _fingerprint(names: tuple[str, ...]) -> str:
+    """A hash of the package's sources ``names`` (files, or folders of Python and C files)."""
     digest = hashlib.sha256()
     root = Path(__file__).parent
-    for name in RUNNER_SOURCES:
+    for name in names:
         source = root / name
         files = (
             [p for p in source.rglob("*") if p.suffix in (".py", ".c")]
@@ -478,7 +541,8 @@ def prune_cache(*, dry_run: bool = False, unfinished_after_s: float = 3600.0) ->
     """Delete what the cache holds that this code can never read again; returns each file's bytes.
 
     That is every record computed with another :func:`code_fingerprint` (or
-    written before records noted theirs), or that cannot be read; the saved
+    written before records noted theirs), or that cannot be read; each
+    corpus :func:`book_data` stored with other :data:`DATA_SOURCES`; the saved
     weights of a final model whose record goes or never was written; and
     ``.tmp`` files that an interrupted run left more than
     ``unfinished_after_s`` seconds ago (younger ones, and young weights
@@ -508,6 +572,8 @@ def prune_cache(*, dry_run: bool = False, unfinished_after_s: float = 3600.0) ->
         if weights.stem not in kept and (recorded or weights.stat().st_mtime < cutoff):
             doomed.append(weights)
     doomed += [p for p in sorted(folder.glob("*.tmp")) if p.stat().st_mtime < cutoff]
+    corpus = f"corpus-{_fingerprint(DATA_SOURCES)}-"  # stored corpora of other data code
+    doomed += [p for p in sorted(folder.glob("corpus-*.npz")) if not p.name.startswith(corpus)]
     sizes = {path: path.stat().st_size for path in doomed}
     if not dry_run:
         for path in doomed:
