@@ -24,6 +24,7 @@ dependencies:
   - mesalib        # libOSMesa: software OpenGL without a display
   - libgl          # pyrender imports pyglet, which loads libGL ...
   - libglu         # ... and libGLU at import time
+  - c-compiler     # builds the LSTM kernel (src/retarget_lib/rnn/lstm_cell.c) at first use
   - pip:
       # [project.dependencies]
       - numpy>=2.0,<3
