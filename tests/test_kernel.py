@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from test_rnn import _autograd_layer  # the layer in plain operations, for autograd
 
 from retarget_lib.rnn import kernel
 from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, lstm_layer, train
@@ -26,20 +27,6 @@ def torch_steps():
             kernel.set_enabled(True)
 
     return Switch()
-
-
-def _reference(pre: torch.Tensor, w_h: torch.Tensor) -> torch.Tensor:
-    """The layer in float64 with plain operations, for autograd to differentiate."""
-    hid = w_h.shape[1]
-    h = c = None
-    out = []
-    for t in range(pre.shape[1]):
-        g = pre[:, t] if h is None else pre[:, t] + torch.bmm(h, w_h)
-        i, j, f, o = g.split(hid, dim=2)
-        c = torch.sigmoid(i) * torch.tanh(j) + (0 if c is None else c * torch.sigmoid(f))
-        h = torch.tanh(c) * torch.sigmoid(o)
-        out.append(h)
-    return torch.stack(out, dim=1)
 
 
 @needs_kernel
@@ -67,7 +54,7 @@ def test_kernel_steps_match_float64_arithmetic_forwards_and_backwards(steps, mod
     w_h = 0.5 * torch.randn(models, hidden, 4 * hidden, generator=gen)
     upstream = torch.randn(models, steps, batch, hidden, generator=gen)
     exact = [t.double().requires_grad_() for t in (pre, w_h)]
-    expected = _reference(*exact)
+    expected = _autograd_layer(*exact)
     grads = torch.autograd.grad(expected, exact, upstream.double(), materialize_grads=True)
     ours = [t.clone().requires_grad_() for t in (pre, w_h)]
     out = lstm_layer(*ours)
@@ -85,7 +72,7 @@ def test_extreme_gate_values_saturate_instead_of_overflowing():
     pre = torch.tensor([-1e4, -100.0, -88.0, 0.0, 88.0, 100.0, 1e4, 1e-30]).repeat_interleave(4)
     pre = pre.reshape(1, 1, 8, 4)  # hidden 1: each row is one value in all four gates
     h = lstm_layer(pre, torch.zeros(1, 1, 4))
-    exact = _reference(pre.double(), torch.zeros(1, 1, 4, dtype=torch.float64))
+    exact = _autograd_layer(pre.double(), torch.zeros(1, 1, 4, dtype=torch.float64))
     assert torch.isfinite(h).all()
     torch.testing.assert_close(h.double(), exact, rtol=0, atol=1e-7)
 
