@@ -72,11 +72,8 @@ def torch_steps(run: Callable[[], object]) -> Callable[[], object]:
     """``run`` with this version's LSTM steps as torch operations instead of the compiled kernel."""
 
     def wrapped() -> object:
-        kernel.set_enabled(False)
-        try:
+        with kernel.torch_steps():
             return run()
-        finally:
-            kernel.set_enabled(True)
 
     return wrapped
 

@@ -15,20 +15,6 @@ needs_kernel = pytest.mark.skipif(
 )
 
 
-@pytest.fixture
-def torch_steps():
-    """Run the LSTM steps as torch operations for the duration of a block."""
-
-    class Switch:
-        def __enter__(self):
-            kernel.set_enabled(False)
-
-        def __exit__(self, *exc):
-            kernel.set_enabled(True)
-
-    return Switch()
-
-
 @needs_kernel
 def test_the_kernel_is_built_and_runs_where_there_is_a_compiler(tmp_path):
     assert kernel.name() == "c"
@@ -85,7 +71,7 @@ def test_loading_the_kernel_keeps_subnormal_numbers():
 
 
 @needs_kernel
-def test_a_stack_trains_the_same_with_the_kernel_or_torch_steps(torch_steps):
+def test_a_stack_trains_the_same_with_the_kernel_or_torch_steps():
     gen = np.random.default_rng(0)
     feats = torch.cat([torch.randn(200, 6), torch.zeros(200, 1)], dim=1)
     specs = [
@@ -111,7 +97,7 @@ def test_a_stack_trains_the_same_with_the_kernel_or_torch_steps(torch_steps):
 
     for bidirectional in (False, True):
         ours = trained(bidirectional)
-        with torch_steps:
+        with kernel.torch_steps():
             theirs = trained(bidirectional)
         for a, b in zip(ours, theirs, strict=True):
             torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)

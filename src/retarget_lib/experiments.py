@@ -54,6 +54,8 @@ import json
 import os
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from functools import cache
 from pathlib import Path
@@ -263,17 +265,15 @@ def _files_key(root: Path) -> str:
 
 
 def _write_run_data(path: Path, run: RunData) -> None:
-    """Store ``run`` as an ``.npz`` (written to a temporary file, then renamed into place)."""
+    """Store ``run`` as an ``.npz``."""
     c = run.corpus
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as f:
+    with _written_atomically(path) as tmp, tmp.open("wb") as f:
         np.savez(
             f, frames=c.frames, weights=c.weights, labels=c.labels.astype(str), dialog=c.dialog,
             names=np.array(c.names, dtype=str), fps=c.fps, neutral=run.rig.neutral,
             deltas=run.rig.deltas, rig_names=np.array(run.rig.names, dtype=str),
             fingerprint=run.fingerprint,
         )  # fmt: skip
-    os.replace(f.name, path)
 
 
 def _read_run_data(path: Path) -> RunData | None:
@@ -529,12 +529,23 @@ def _write_json(path: Path, result: CVResult) -> None:
 
 
 def _atomic_json(path: Path, record: dict) -> None:
-    """Write ``record`` with the code fingerprint added, so that readers never see half a file."""
-    record = {**record, "code": code_fingerprint()}
+    """Write ``record`` with the code fingerprint added."""
+    with _written_atomically(path) as tmp:
+        tmp.write_text(json.dumps({**record, "code": code_fingerprint()}))
+
+
+@contextmanager
+def _written_atomically(path: Path) -> Iterator[Path]:
+    """A temporary file beside ``path`` for the block to write; then renamed onto ``path``.
+
+    The rename is atomic, so a reader never sees half a file; a run killed
+    mid-write leaves only a ``.tmp`` file, which :func:`prune_cache` removes.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as f:
-        json.dump(record, f)
-    os.replace(f.name, path)  # atomic: readers never see half a file
+    handle, name = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    os.close(handle)
+    yield Path(name)
+    os.replace(name, path)
 
 
 def prune_cache(*, dry_run: bool = False, unfinished_after_s: float = 3600.0) -> dict[Path, int]:
@@ -654,9 +665,8 @@ def final_retargeter(
     )
     result = FinalModel(model, prof.name, prof.windows_per_expression, time.perf_counter() - t0)
     if use_cache:
-        partial = weights.with_suffix(".pt.tmp")
-        model.save(partial)
-        os.replace(partial, weights)  # the record is written last: it marks a complete model
+        with _written_atomically(weights) as tmp:
+            model.save(tmp)  # the record is written last: it marks a complete model
         meta = {"profile": result.profile, "windows": result.windows, "train_s": result.train_s}
         _atomic_json(record, meta)
     return result

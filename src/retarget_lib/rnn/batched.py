@@ -19,7 +19,9 @@ is written out by hand (checked against autograd and finite differences in
 the tests), and prediction works out the gates in place: on this book's
 2-core CPU that trains 1.2 to 1.7 times as fast as letting autograd record
 every operation, and predicts up to twice as fast
-(``benchmarks/bench_rnn_versions.py``).
+(``benchmarks/bench_rnn_versions.py``). For float32 on the CPU, each step's
+gate arithmetic runs as one compiled pass (:mod:`retarget_lib.rnn.kernel`);
+the matrix products stay in torch.
 
 Models of different sizes share one stack by padding: a model with fewer
 input features reads zero columns (their weights get zero gradients and stay
@@ -66,28 +68,20 @@ def lstm_layer(pre: torch.Tensor, w_h: torch.Tensor, *, scratch: bool = False) -
     """
     if torch.is_grad_enabled() and (pre.requires_grad or w_h.requires_grad):
         return _LSTMLayer.apply(pre, w_h)
-    return _layer_forward(pre, w_h, None, scratch=scratch)[0]
+    forward = _kernel_forward if kernel.active(pre) else _layer_forward
+    return forward(pre, w_h, None, scratch=scratch)[0]
 
 
 def _layer_forward(
-    pre: torch.Tensor,
-    w_h: torch.Tensor,
-    acts: torch.Tensor | None,
-    *,
-    scratch: bool = False,
-    tanh_cells: torch.Tensor | None = None,
+    pre: torch.Tensor, w_h: torch.Tensor, acts: torch.Tensor | None, *, scratch: bool = False
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Hidden states ``(M, S, B, H)`` of one layer, and its cell states ``(S, M, B, H)`` if kept.
 
     With ``acts`` ``(S, M, B, 4H)`` given, each step's activated gates
     (``sigmoid(i), tanh(j), sigmoid(f), sigmoid(o)``) and cell state are
     kept for the backward pass; without, they are dropped after use (and
-    with ``scratch``, computed in ``pre``). The compiled kernel, where it
-    runs (:func:`kernel.active`), also keeps ``tanh(c)`` in ``tanh_cells``
-    ``(S, M, B, H)``.
+    with ``scratch``, computed in ``pre``).
     """
-    if kernel.active(pre):
-        return _kernel_forward(pre, w_h, acts, tanh_cells, scratch=scratch)
     m, steps, b, four = pre.shape
     hid = four // 4
     hs = pre.new_empty(m, steps, b, hid)
@@ -121,11 +115,15 @@ def _kernel_forward(
     pre: torch.Tensor,
     w_h: torch.Tensor,
     acts: torch.Tensor | None,
-    tanh_cells: torch.Tensor | None,
     *,
-    scratch: bool,
+    scratch: bool = False,
+    tanh_cells: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """:func:`_layer_forward` with each step's gate arithmetic in one compiled pass."""
+    """:func:`_layer_forward` with each step's gate arithmetic in one compiled pass.
+
+    ``tanh_cells`` ``(S, M, B, H)``, when given, keeps each step's ``tanh(c)``
+    for :func:`_kernel_backward`.
+    """
     pre = pre.contiguous()  # the kernel reads rows of 4H contiguous gates
     m, steps, b, four = pre.shape
     hid = four // 4
@@ -156,8 +154,12 @@ class _LSTMLayer(torch.autograd.Function):
         """Hidden states ``(M, S, B, H)``, keeping what the backward pass needs."""
         m, steps, b, four = pre.shape
         acts = pre.new_empty(steps, m, b, four)
-        tanh_cells = pre.new_empty(steps, m, b, four // 4) if kernel.active(pre) else None
-        hs, cells = _layer_forward(pre, w_h, acts, tanh_cells=tanh_cells)
+        if kernel.active(pre):
+            tanh_cells = pre.new_empty(steps, m, b, four // 4)
+            hs, cells = _kernel_forward(pre, w_h, acts, tanh_cells=tanh_cells)
+        else:
+            tanh_cells = None
+            hs, cells = _layer_forward(pre, w_h, acts)
         ctx.save_for_backward(w_h, acts, cells, hs, tanh_cells)
         return hs
 

@@ -31,6 +31,8 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -54,10 +56,15 @@ _P, _L = ctypes.c_void_p, ctypes.c_long
 _enabled = True
 
 
-def set_enabled(on: bool) -> None:
-    """Use the compiled kernel where it is available (``on``), or torch operations everywhere."""
+@contextmanager
+def torch_steps() -> Iterator[None]:
+    """Within the block, every LSTM step runs as torch operations (for comparisons)."""
     global _enabled
-    _enabled = bool(on)
+    before, _enabled = _enabled, False
+    try:
+        yield
+    finally:
+        _enabled = before
 
 
 def name() -> str:
