@@ -546,6 +546,8 @@ def test_the_book_corpus_is_stored_and_rebuilt_when_its_files_change(tmp_path, m
         a, b = getattr(run.corpus, name), getattr(back.corpus, name)
         assert a.dtype == b.dtype and np.array_equal(a, b)
     assert np.array_equal(back.rig.deltas, run.rig.deltas) and back.corpus.fps == run.corpus.fps
+    path.write_bytes(path.read_bytes()[:1000])  # a zip cut short
+    assert experiments._read_run_data(path) is None
     path.write_bytes(b"not an npz")
     assert experiments._read_run_data(path) is None  # unreadable: built again
     session = tmp_path / "session"

@@ -54,6 +54,7 @@ import json
 import os
 import tempfile
 import time
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
@@ -286,7 +287,7 @@ def _read_run_data(path: Path) -> RunData | None:
             )  # fmt: skip
             rig = Rig(z["neutral"], z["deltas"], tuple(z["rig_names"].tolist()))
             return RunData(corpus, rig, str(z["fingerprint"]))
-    except (OSError, ValueError, KeyError):  # none yet, or unreadable: build it again
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):  # none, or unreadable
         return None
 
 
