@@ -54,6 +54,26 @@ def test_kernel_steps_match_float64_arithmetic_forwards_and_backwards(steps, mod
 
 
 @needs_kernel
+def test_the_vectorised_build_gives_the_same_bits_as_plain_scalar_code(tmp_path, monkeypatch):
+    """The compiler fuses no multiply-add of its own, so SIMD width and flags change no result."""
+    best = kernel._library()
+    monkeypatch.setattr(kernel, "_ATTEMPTS", kernel._ATTEMPTS[-1:])  # -O2, no -march
+    plain = kernel.load(kernel.build(kernel._compiler(), tmp_path))
+    gen = torch.Generator().manual_seed(5)
+    pre = 3 * torch.randn(3, 4, 37, 4 * 32, generator=gen)
+    w_h = 0.5 * torch.randn(3, 32, 4 * 32, generator=gen)
+    upstream = torch.randn(3, 4, 37, 32, generator=gen)
+    results = []
+    for lib in (best, plain):
+        monkeypatch.setattr(kernel, "_library", lambda lib=lib: lib)
+        ours = [t.clone().requires_grad_() for t in (pre, w_h)]
+        out = lstm_layer(*ours)
+        results.append([out, *torch.autograd.grad(out, ours, upstream)])
+    for a, b in zip(*results, strict=True):
+        assert torch.equal(a, b)
+
+
+@needs_kernel
 def test_extreme_gate_values_saturate_instead_of_overflowing():
     pre = torch.tensor([-1e4, -100.0, -88.0, 0.0, 88.0, 100.0, 1e4, 1e-30]).repeat_interleave(4)
     pre = pre.reshape(1, 1, 8, 4)  # hidden 1: each row is one value in all four gates

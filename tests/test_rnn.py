@@ -13,9 +13,11 @@ import torch
 from retarget_lib.markers import BLENDSHAPES
 from retarget_lib.rnn import RNNConfig, RNNRetargeter, fit_many, postprocess, quantise
 from retarget_lib.rnn.batched import (
+    ENV_MALLOC,
     ModelSpec,
     StackedLSTM,
     gather_inputs,
+    keep_freed_memory,
     lstm_layer,
     parameter_count,
     probabilities,
@@ -147,6 +149,35 @@ def test_gathered_inputs_are_each_models_frames_and_columns_in_time_order():
                 expected = torch.zeros(x.shape[-1], dtype=feats.dtype)
                 expected[: len(spec.columns)] = row[torch.as_tensor(spec.columns)]
                 torch.testing.assert_close(x[m, s, b], expected, rtol=0, atol=0)
+
+
+def test_models_that_read_every_column_get_whole_rows_without_the_zero_column():
+    feats, _ = _toy()
+    n = feats.shape[1] - 1
+    columns = torch.arange(n).expand(2, n)
+    offsets = torch.tensor([[-1, 0], [-2, 0]])
+    middles = torch.tensor([[7, 9, 30], [20, 5, 11]])
+    x = gather_inputs(feats, middles, offsets, columns)
+    assert x.shape == (2, 2, 3, n)
+    frames = middles[:, None, :] + offsets[:, :, None]
+    torch.testing.assert_close(x, feats[frames, :n], rtol=0, atol=0)
+    flat = x.reshape(2, -1, n)  # what StackedLSTM.project multiplies
+    torch.testing.assert_close(flat, feats[frames.reshape(2, -1), :n], rtol=0, atol=0)
+
+
+def test_keeping_freed_memory_is_asked_of_glibc_once_unless_switched_off(monkeypatch):
+    keep_freed_memory.cache_clear()
+    try:
+        monkeypatch.setenv(ENV_MALLOC, "system")
+        assert keep_freed_memory() is False
+        keep_freed_memory.cache_clear()
+        monkeypatch.delenv(ENV_MALLOC)
+        glibc = os.confstr("CS_GNU_LIBC_VERSION") if hasattr(os, "confstr") else None
+        assert keep_freed_memory() is bool(glibc)
+        big = torch.ones(2**23)  # 32 MB, over glibc's default mmap threshold: still works
+        assert float(big.sum()) == 2**23
+    finally:
+        keep_freed_memory.cache_clear()
 
 
 def test_bidirectional_stack_trains_like_torchs_bidirectional_lstm():

@@ -32,9 +32,12 @@ gets the same starting weights whatever stack it is trained in.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 import torch
@@ -51,6 +54,35 @@ CHUNK_FLOATS = 2**20
 small enough to stay in a CPU core's cache. For the best setup that predicts
 about 1.3 times as fast here as chunks of 2048 frames
 (``benchmarks/bench_rnn_versions.py``)."""
+
+
+ENV_MALLOC = "RETARGET_MALLOC"
+_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc's mallopt parameters (malloc.h)
+
+
+@cache
+def keep_freed_memory() -> bool:
+    """Have glibc's malloc keep freed memory for reuse; whether it did (once per process).
+
+    Every training iteration allocates and frees tensors of many megabytes.
+    By default glibc gives blocks over its mmap threshold (at most 32 MB)
+    fresh pages from the system and returns freed memory above its trim
+    threshold, so the next iteration faults its pages in again, one by one;
+    on this book's VM that took about a fifth of the training time
+    (``benchmarks/bench_rnn_versions.py``). With mmap off and trimming only
+    above 2 GB, freed blocks are reused; the price is that the process stays
+    at its peak memory. :func:`train` and :func:`probabilities` call this;
+    ``RETARGET_MALLOC=system`` (or a C library without ``mallopt``) leaves
+    the allocator as it is.
+    """
+    if os.environ.get(ENV_MALLOC, "keep") == "system":
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(_M_MMAP_MAX, 0) and mallopt(_M_TRIM_THRESHOLD, 2**31 - 1))
 
 
 def lstm_layer(pre: torch.Tensor, w_h: torch.Tensor, *, scratch: bool = False) -> torch.Tensor:
@@ -569,7 +601,11 @@ def gather_inputs(
     frames = middles.unsqueeze(1) + offsets.unsqueeze(-1)  # (M, S, B)
     flat = frames.reshape(-1)
     if reads_everything(features, columns) if everything is None else everything:
-        return features[:, :-1].index_select(0, flat).view(*frames.shape, -1)
+        # whole rows of the contiguous features, then a view without the zero
+        # column: index_select copies rows of a strided source element by
+        # element, several times slower than this
+        rows = features.index_select(0, flat)[:, :-1]
+        return rows.view(*frames.shape, rows.shape[1])
     # rows first, then each model's columns: twice as fast as one fancy index
     m, width = columns.shape
     rows = features.index_select(0, flat).view(m, -1, features.shape[1])
@@ -648,6 +684,7 @@ def train(
         raise ValueError(f"train: {len(specs)} specs for {stack.n_models} models")
     if any(len(s.middles) == 0 for s in specs):
         raise ValueError("train: every model needs at least one training example")
+    keep_freed_memory()
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
     middles = _padded([np.asarray(s.middles) for s in specs], 0).to(device)
@@ -698,6 +735,7 @@ def probabilities(
     Queries go through in chunks of ``chunk`` frames per model; by default
     as many as keep one step's gates near :data:`CHUNK_FLOATS` values.
     """
+    keep_freed_memory()
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
     out = [np.zeros((len(q), c)) for q, c in zip(queries, stack.n_classes, strict=True)]

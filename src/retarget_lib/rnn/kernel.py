@@ -44,12 +44,21 @@ SOURCE = Path(__file__).with_name("lstm_cell.c")
 
 # Compile flags, best first: vectorised for this CPU and threaded with OpenMP
 # (torch's own OpenMP runtime, already loaded, serves it), then without
-# OpenMP, then plain C. No -ffast-math: linked in, it would flush subnormal
-# numbers to zero in the whole process.
+# OpenMP, then plain C. -fno-trapping-math (torch is built with it too) lets
+# gcc turn the clamp of exp's argument into vector min/max: without it gcc
+# vectorises neither loop for AVX2, and the steps ran 3.5 times as slowly on
+# an AVX2-only CPU. -ffp-contract=off keeps the compiler from fusing a * b + c
+# on its own, which it does in different places in vector and scalar code:
+# the only fused operations are the source's explicit fmaf, so every build
+# (vectorised or not, any SIMD width) gives the same bits. No -ffast-math:
+# linked in, it would flush subnormal numbers to zero in the whole process.
 _ATTEMPTS: tuple[tuple[tuple[str, ...], tuple[str, ...]], ...] = (
-    (("-O3", "-march=native", "-fopenmp"), ("-fopenmp", "-lm")),
-    (("-O3", "-march=native"), ("-lm",)),
-    (("-O2",), ("-lm",)),
+    (
+        ("-O3", "-march=native", "-fno-trapping-math", "-ffp-contract=off", "-fopenmp"),
+        ("-fopenmp", "-lm"),
+    ),
+    (("-O3", "-march=native", "-fno-trapping-math", "-ffp-contract=off"), ("-lm",)),
+    (("-O2", "-ffp-contract=off"), ("-lm",)),
 )
 
 _P, _L = ctypes.c_void_p, ctypes.c_long
@@ -141,10 +150,15 @@ def _library() -> ctypes.CDLL | None:
     if compiler is None:
         return None  # no compiler: torch operations, as documented
     try:
-        lib = ctypes.CDLL(str(build(compiler, kernel_dir())))
+        return load(build(compiler, kernel_dir()))
     except (OSError, RuntimeError) as err:
         warnings.warn(f"LSTM steps run as torch operations: {err}", RuntimeWarning, stacklevel=2)
         return None
+
+
+def load(path: Path) -> ctypes.CDLL:
+    """A built kernel (:func:`build`), its two functions typed for ctypes."""
+    lib = ctypes.CDLL(str(path))
     lib.lstm_forward_step.argtypes = [_P, _L, _P, _P, _L, _P, _P, _P, _P, _L, _L, _L, _L]
     lib.lstm_backward_step.argtypes = [_P, _P, _P, _P, _L, _P, _P, ctypes.c_int, _P, _L, _L, _L, _L]
     lib.lstm_forward_step.restype = lib.lstm_backward_step.restype = None
