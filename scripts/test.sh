@@ -26,6 +26,14 @@ stage "ruff" "$VENV/bin/ruff" check src tests benchmarks scripts
 stage "ruff format" "$VENV/bin/ruff" format --check src tests benchmarks scripts
 stage "unit tests" "$VENV/bin/pytest" -q -p no:cacheprovider --ignore=tests/browser tests
 mapfile -t chapters < <("$VENV/bin/python" "$ROOT/scripts/chapters.py")
+# Chapters whose outputs were stored on another kind of CPU: their float32
+# RNN tables can differ in the last digits here (scripts/chapters.py explains).
+elsewhere=$("$VENV/bin/python" "$ROOT/scripts/chapters.py" --elsewhere)
+if [ -n "$elsewhere" ]; then
+    echo "note: stored outputs from another machine; nbval may report last-digit differences"
+    echo "      in their RNN results (bash scripts/execute.sh re-executes them here):"
+    echo "$elsewhere" | sed 's/^/      /'
+fi
 stage "nbval (${#chapters[@]} chapters)" env RETARGET_PROFILE=book "$VENV/bin/pytest" -q -p no:cacheprovider \
     --nbval --nbval-current-env --nbval-cell-timeout=900 --junitxml="$ROOT/_build/nbval-junit.xml" \
     --nbval-sanitize-with "$ROOT/tests/nbval_sanitize.cfg" "${chapters[@]}"

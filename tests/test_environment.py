@@ -101,3 +101,36 @@ def test_ci_runs_the_readme_test_command():
     readme = (ROOT / "README.md").read_text()
     assert "bash scripts/test.sh" in readme and "bash scripts/book.sh" in readme
     assert "scripts/test.sh" in (ROOT / ".ci" / "run").read_text()
+
+
+def _chapters_script():
+    """``scripts/chapters.py`` as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("chapters", ROOT / "scripts" / "chapters.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_chapters_stored_from_another_machine_are_named(tmp_path, capsys):
+    import nbformat
+
+    chapters = _chapters_script()
+    here, there = tmp_path / "here.ipynb", tmp_path / "there.ipynb"
+    for path, machine in ((here, chapters.machine()), (there, "some other CPU, AVX512, 8 threads")):
+        nb = nbformat.v4.new_notebook()
+        nb.metadata[chapters.META] = {"executed_on": machine}
+        nbformat.write(nb, path)
+    bare = tmp_path / "bare.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(), bare)
+    chapters.ROOT = tmp_path  # names are printed relative to the root
+    assert chapters.main(["--elsewhere", str(here)]) == 0
+    assert capsys.readouterr().out == ""
+    assert chapters.main(["--elsewhere", str(here), str(there), str(bare)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == [
+        f"this machine: {chapters.machine()}",
+        "there.ipynb: stored from some other CPU, AVX512, 8 threads",
+        "bare.ipynb: stored from an unnamed machine",
+    ]
