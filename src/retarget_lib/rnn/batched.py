@@ -68,8 +68,9 @@ def keep_freed_memory() -> bool:
     By default glibc gives blocks over its mmap threshold (at most 32 MB)
     fresh pages from the system and returns freed memory above its trim
     threshold, so the next iteration faults its pages in again, one by one;
-    on this book's VM that took about a fifth of the training time
-    (``benchmarks/bench_rnn_versions.py``). With mmap off and trimming only
+    on this book's VM that took about a fifth of the training time (the
+    BLSTM of 6 steps in ``rnn_steps``: 35 s with glibc's defaults, 27 s
+    without; measured in separate processes). With mmap off and trimming only
     above 2 GB, freed blocks are reused; the price is that the process stays
     at its peak memory. :func:`train` and :func:`probabilities` call this;
     ``RETARGET_MALLOC=system`` (or a C library without ``mallopt``) leaves
