@@ -11,7 +11,11 @@ section 5.3.1 at the book profile (5 folds x 14 blendshapes, 32 hidden
 units, batch 100, 2 time steps, all 159 inputs); ``paper``, the first stage
 of one fold of the thesis's best setup (14 blendshapes x 2 sides, 700 units,
 2 cells, batch 200). The loop is timed on a subset of its models and scaled
-to all of them. Run: ``python benchmarks/bench_rnn.py [--paper]``.
+to all of them. Both sides run with the allocator that training sets up
+(:func:`~retarget_lib.rnn.batched.keep_freed_memory`, which acts on the whole
+process): it is switched on before anything is timed, so the loop is not
+timed with glibc's defaults on one side and without them on the other.
+Run: ``python benchmarks/bench_rnn.py [--paper]``.
 """
 
 from __future__ import annotations
@@ -25,7 +29,14 @@ import torch
 
 from retarget_lib import experiments
 from retarget_lib.rnn import RNNConfig, RNNRetargeter
-from retarget_lib.rnn.batched import ModelSpec, StackedLSTM, train, train_one_by_one, window_flops
+from retarget_lib.rnn.batched import (
+    ModelSpec,
+    StackedLSTM,
+    keep_freed_memory,
+    train,
+    train_one_by_one,
+    window_flops,
+)
 
 
 def matmul_gflops(size: int = 2048, repeats: int = 5) -> float:
@@ -93,7 +104,10 @@ def main() -> None:
     parser.add_argument("--paper", action="store_true", help="also time the thesis-sized workload")
     args = parser.parse_args()
     torch.manual_seed(0)
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+    kept = keep_freed_memory()
+    print(
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads; freed memory kept: {kept}"
+    )
     print(f"reference: float32 2048 x 2048 matrix product {matmul_gflops():.1f} GFLOP/s")
     book = experiments.profile("book").scale(experiments.thesis_config())
     print("training, book workload (one cross-validation run of 5.3.1, first stage):")

@@ -18,6 +18,11 @@ operations for the same steps ("torch steps").
 * Chunks: this version's prediction with its default chunks
   (``CHUNK_FLOATS``) against chunks of 2048 frames.
 
+All versions run with the allocator that training sets up
+(:func:`~retarget_lib.rnn.batched.keep_freed_memory`, which acts on the whole
+process), switched on before anything is timed; what it gains by itself is
+not in these ratios (it needs a process with glibc's defaults to compare).
+
 Run from the repository root: ``python benchmarks/bench_rnn_versions.py [--against REV]``.
 """
 
@@ -38,7 +43,7 @@ import numpy as np
 import torch
 
 from retarget_lib import experiments
-from retarget_lib.rnn import RNNRetargeter, kernel
+from retarget_lib.rnn import RNNRetargeter, batched, kernel
 from retarget_lib.rnn import model as rnn_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,9 +182,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     torch.manual_seed(0)
+    kept = batched.keep_freed_memory()
     old = load_version(args.against)
     print(
-        f"torch {torch.__version__}, {torch.get_num_threads()} threads; baseline: commit {args.against}"
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads; baseline: commit {args.against}; "
+        f"freed memory kept: {kept}"
     )
     print("training (60 iterations, batch 100):")
     training(old, args.repeats)

@@ -24,6 +24,21 @@ def test_the_kernel_is_built_and_runs_where_there_is_a_compiler(tmp_path):
     assert first == again and first.parent == tmp_path  # built once, then found
 
 
+@needs_kernel
+def test_pruning_deletes_only_builds_this_source_and_cpu_never_load(tmp_path, monkeypatch):
+    monkeypatch.setenv(kernel.ENV_DIR, str(tmp_path))
+    current = kernel.build(kernel._compiler(), tmp_path)
+    stale = tmp_path / "lstm_cell-0123456789abcdef.so"  # an older source's, or another CPU's
+    stale.write_bytes(b"old build")
+    other = tmp_path / "notes.txt"
+    other.write_text("not a kernel")
+    assert kernel.prune(dry_run=True) == {stale: 9}
+    assert stale.exists()
+    assert kernel.prune() == {stale: 9}
+    assert not stale.exists() and current.exists() and other.exists()
+    assert kernel.prune() == {}
+
+
 def test_a_compiler_that_fails_is_named_with_its_message(tmp_path):
     with pytest.raises(RuntimeError, match=r"lstm_cell\.c"):
         kernel.build("false", tmp_path)

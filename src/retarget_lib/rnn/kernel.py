@@ -107,21 +107,28 @@ def kernel_dir() -> Path:
     )
 
 
+def _targets(compiler: str, folder: Path) -> list[Path]:
+    """The file each set of flags of ``_ATTEMPTS`` builds: named by a hash of source, flags, compiler, CPU."""
+    version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
+    source = SOURCE.read_bytes()
+    names = []
+    for flags, link in _ATTEMPTS:
+        digest = hashlib.sha256(b"\0".join(
+            [source, " ".join(flags + link).encode(), version.encode(), _cpu().encode(), platform.machine().encode()]
+        )).hexdigest()[:16]  # fmt: skip
+        names.append(folder / f"lstm_cell-{digest}.so")
+    return names
+
+
 def build(compiler: str, folder: Path) -> Path:
     """Compile ``lstm_cell.c`` into ``folder`` (or find it there); returns the shared library.
 
     Tries each set of flags of ``_ATTEMPTS`` in turn; raises ``RuntimeError``
     with the compiler's last message when none works.
     """
-    version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
-    source = SOURCE.read_bytes()
     folder.mkdir(parents=True, exist_ok=True)
     errors = []
-    for flags, link in _ATTEMPTS:
-        digest = hashlib.sha256(b"\0".join(
-            [source, " ".join(flags + link).encode(), version.encode(), _cpu().encode(), platform.machine().encode()]
-        )).hexdigest()[:16]  # fmt: skip
-        target = folder / f"lstm_cell-{digest}.so"
+    for (flags, link), target in zip(_ATTEMPTS, _targets(compiler, folder), strict=True):
         if target.is_file():
             return target
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
@@ -139,6 +146,26 @@ def build(compiler: str, folder: Path) -> Path:
                 os.replace(lib, target)  # atomic: another process never loads half a file
                 return target
     raise RuntimeError("could not compile " + str(SOURCE) + ":\n" + "\n".join(errors))
+
+
+def prune(*, dry_run: bool = False) -> dict[Path, int]:
+    """Delete the builds in :func:`kernel_dir` that this source, compiler and CPU never load; their bytes.
+
+    Every change of ``lstm_cell.c``, of the flags, the compiler or the CPU
+    builds a new file and leaves the old one behind. Builds for another CPU
+    sharing the folder go too (they are rebuilt at their next use).
+    ``dry_run`` lists them without deleting. ``scripts/prune_cache.py`` calls this.
+    """
+    folder, compiler = kernel_dir(), _compiler()
+    if not folder.is_dir():
+        return {}
+    current = set(_targets(compiler, folder)) if compiler else set()
+    doomed = [p for p in sorted(folder.glob("lstm_cell-*.so")) if p not in current]
+    sizes = {p: p.stat().st_size for p in doomed}
+    if not dry_run:
+        for p in doomed:
+            p.unlink(missing_ok=True)
+    return sizes
 
 
 @cache
