@@ -49,6 +49,37 @@ static inline float tanh_(float x) {
     return e / (e + 2.0f);
 }
 
+/* The loops below take their optional arguments as compile-time flags: each
+ * entry point calls them with constant flags, so that every variant is a loop
+ * without branches, which compilers vectorise on any SIMD width (a branch on
+ * a NULL pointer inside the loop stops gcc from vectorising it for AVX2). */
+#define INLINE static inline __attribute__((always_inline))
+
+INLINE void forward_row(const float *p, const float *q, float *a, const float *cp, float *c,
+                        float *tc, float *hr, long H, const int has_q, const int has_cp,
+                        const int has_tc) {
+#pragma omp simd
+    for (long k = 0; k < H; k++) {
+        float gi = p[k], gj = p[H + k], gf = p[2 * H + k], go = p[3 * H + k];
+        if (has_q) {
+            gi += q[k];
+            gj += q[H + k];
+            gf += q[2 * H + k];
+            go += q[3 * H + k];
+        }
+        float i = sigmoid(gi), j = tanh_(gj), f = sigmoid(gf), o = sigmoid(go);
+        float cv = i * j + (has_cp ? f * cp[k] : 0.0f);
+        float t = tanh_(cv);
+        a[k] = i;
+        a[H + k] = j;
+        a[2 * H + k] = f;
+        a[3 * H + k] = o;
+        c[k] = cv;
+        if (has_tc) tc[k] = t;
+        hr[k] = t * o;
+    }
+}
+
 /* pre: the input product of step t (model stride); rec: h_{t-1} W_h, contiguous,
  * or NULL at the first step. Writes the activated gates to acts (model stride;
  * may be pre itself), the cell state to c (may be c_prev), tanh(c) to tc
@@ -56,35 +87,49 @@ static inline float tanh_(float x) {
 void lstm_forward_step(const float *pre, long pre_ms, const float *rec, float *acts, long acts_ms,
                        const float *c_prev, float *c, float *tc, float *h, long h_ms, long M,
                        long B, long H) {
+    const int flags = (rec != 0) << 2 | (c_prev != 0) << 1 | (tc != 0);
 #pragma omp parallel for collapse(2) if (M * B * H > 16384)
     for (long m = 0; m < M; m++) {
         for (long b = 0; b < B; b++) {
-            const float *p = pre + m * pre_ms + b * 4 * H;
-            const float *q = rec ? rec + (m * B + b) * 4 * H : 0;
-            float *a = acts + m * acts_ms + b * 4 * H;
-            float *hr = h + m * h_ms + b * H;
             long r = (m * B + b) * H;
-#pragma omp simd
-            for (long k = 0; k < H; k++) {
-                float gi = p[k], gj = p[H + k], gf = p[2 * H + k], go = p[3 * H + k];
-                if (q) {
-                    gi += q[k];
-                    gj += q[H + k];
-                    gf += q[2 * H + k];
-                    go += q[3 * H + k];
-                }
-                float i = sigmoid(gi), j = tanh_(gj), f = sigmoid(gf), o = sigmoid(go);
-                float cv = i * j + (c_prev ? f * c_prev[r + k] : 0.0f);
-                float t = tanh_(cv);
-                a[k] = i;
-                a[H + k] = j;
-                a[2 * H + k] = f;
-                a[3 * H + k] = o;
-                c[r + k] = cv;
-                if (tc) tc[r + k] = t;
-                hr[k] = t * o;
+            const float *p = pre + m * pre_ms + b * 4 * H, *q = rec ? rec + r * 4 : 0;
+            const float *cp = c_prev ? c_prev + r : 0;
+            float *a = acts + m * acts_ms + b * 4 * H, *t = tc ? tc + r : 0;
+            float *hr = h + m * h_ms + b * H;
+            /* the switch sits inside the threaded loop: OpenMP outlines the loop
+             * before inlining, so flags passed from outside it are no constants */
+#define ROW(Q, CP, TC) forward_row(p, q, a, cp, c + r, t, hr, H, Q, CP, TC)
+            switch (flags) {
+            case 0: ROW(0, 0, 0); break;
+            case 1: ROW(0, 0, 1); break;
+            case 2: ROW(0, 1, 0); break;
+            case 3: ROW(0, 1, 1); break;
+            case 4: ROW(1, 0, 0); break;
+            case 5: ROW(1, 0, 1); break;
+            case 6: ROW(1, 1, 0); break;
+            default: ROW(1, 1, 1); break;
             }
+#undef ROW
         }
+    }
+}
+
+INLINE void backward_row(const float *a, const float *cp, const float *tc, const float *g,
+                         const float *dh, float *dc, float *d, long H, const int has_cp,
+                         const int has_dh, const int dc_set) {
+#pragma omp simd
+    for (long k = 0; k < H; k++) {
+        float i = a[k], j = a[H + k], f = a[2 * H + k], o = a[3 * H + k];
+        float t = tc[k];
+        float grad_h = g[k] + (has_dh ? dh[k] : 0.0f);
+        float u = grad_h * o;                       /* reaches tanh(c) */
+        float v = u * t;                            /* reaches o */
+        float grad_c = (dc_set ? dc[k] : 0.0f) + u - v * t;
+        d[k] = grad_c * j * i * (1.0f - i);
+        d[H + k] = grad_c * i * (1.0f - j * j);
+        d[2 * H + k] = has_cp ? grad_c * cp[k] * f * (1.0f - f) : 0.0f;
+        d[3 * H + k] = v * (1.0f - o);
+        dc[k] = grad_c * f;
     }
 }
 
@@ -96,27 +141,26 @@ void lstm_forward_step(const float *pre, long pre_ms, const float *rec, float *a
 void lstm_backward_step(const float *acts, const float *c_prev, const float *tc, const float *gh,
                         long gh_ms, const float *dh, float *dc, int dc_set, float *dg, long dg_ms,
                         long M, long B, long H) {
+    const int flags = (c_prev != 0) << 2 | (dh != 0) << 1 | (dc_set != 0);
 #pragma omp parallel for collapse(2) if (M * B * H > 16384)
     for (long m = 0; m < M; m++) {
         for (long b = 0; b < B; b++) {
-            const float *a = acts + (m * B + b) * 4 * H;
-            const float *g = gh + m * gh_ms + b * H;
-            float *d = dg + m * dg_ms + b * 4 * H;
             long r = (m * B + b) * H;
-#pragma omp simd
-            for (long k = 0; k < H; k++) {
-                float i = a[k], j = a[H + k], f = a[2 * H + k], o = a[3 * H + k];
-                float t = tc[r + k];
-                float grad_h = g[k] + (dh ? dh[r + k] : 0.0f);
-                float u = grad_h * o;                       /* reaches tanh(c) */
-                float v = u * t;                            /* reaches o */
-                float grad_c = (dc_set ? dc[r + k] : 0.0f) + u - v * t;
-                d[k] = grad_c * j * i * (1.0f - i);
-                d[H + k] = grad_c * i * (1.0f - j * j);
-                d[2 * H + k] = c_prev ? grad_c * c_prev[r + k] * f * (1.0f - f) : 0.0f;
-                d[3 * H + k] = v * (1.0f - o);
-                dc[r + k] = grad_c * f;
+            const float *a = acts + r * 4, *cp = c_prev ? c_prev + r : 0;
+            const float *g = gh + m * gh_ms + b * H, *dhr = dh ? dh + r : 0;
+            float *d = dg + m * dg_ms + b * 4 * H;
+#define ROW(CP, DH, DC) backward_row(a, cp, tc + r, g, dhr, dc + r, d, H, CP, DH, DC)
+            switch (flags) {
+            case 0: ROW(0, 0, 0); break;
+            case 1: ROW(0, 0, 1); break;
+            case 2: ROW(0, 1, 0); break;
+            case 3: ROW(0, 1, 1); break;
+            case 4: ROW(1, 0, 0); break;
+            case 5: ROW(1, 0, 1); break;
+            case 6: ROW(1, 1, 0); break;
+            default: ROW(1, 1, 1); break;
             }
+#undef ROW
         }
     }
 }
