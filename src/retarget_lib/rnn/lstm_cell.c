@@ -49,10 +49,12 @@ static inline float tanh_(float x) {
     return e / (e + 2.0f);
 }
 
-/* The loops below take their optional arguments as compile-time flags: each
- * entry point calls them with constant flags, so that every variant is a loop
- * without branches, which compilers vectorise on any SIMD width (a branch on
- * a NULL pointer inside the loop stops gcc from vectorising it for AVX2). */
+/* The loops below take their optional arguments as compile-time flags, and
+ * each combination is a function of its own (VARIANTS), so that every variant
+ * is a loop without branches that compilers vectorise on any SIMD width: a
+ * branch on a NULL pointer inside the loop stops gcc from vectorising it for
+ * AVX2, and inlined into the threaded loops below, some variants were left
+ * scalar (OpenMP outlines those loops before constants propagate). */
 #define INLINE static inline __attribute__((always_inline))
 
 INLINE void forward_row(const float *p, const float *q, float *a, const float *cp, float *c,
@@ -80,6 +82,26 @@ INLINE void forward_row(const float *p, const float *q, float *a, const float *c
     }
 }
 
+#define NOINLINE static __attribute__((noinline))
+#define FORWARD_VARIANT(NAME, Q, CP, TC)                                                    \
+    NOINLINE void NAME(const float *p, const float *q, float *a, const float *cp, float *c, \
+                       float *tc, float *hr, long H) {                                       \
+        forward_row(p, q, a, cp, c, tc, hr, H, Q, CP, TC);                                   \
+    }
+FORWARD_VARIANT(forward_000, 0, 0, 0)
+FORWARD_VARIANT(forward_001, 0, 0, 1)
+FORWARD_VARIANT(forward_010, 0, 1, 0)
+FORWARD_VARIANT(forward_011, 0, 1, 1)
+FORWARD_VARIANT(forward_100, 1, 0, 0)
+FORWARD_VARIANT(forward_101, 1, 0, 1)
+FORWARD_VARIANT(forward_110, 1, 1, 0)
+FORWARD_VARIANT(forward_111, 1, 1, 1)
+
+typedef void (*forward_fn)(const float *, const float *, float *, const float *, float *,
+                           float *, float *, long);
+static const forward_fn FORWARD[8] = {forward_000, forward_001, forward_010, forward_011,
+                                      forward_100, forward_101, forward_110, forward_111};
+
 /* pre: the input product of step t (model stride); rec: h_{t-1} W_h, contiguous,
  * or NULL at the first step. Writes the activated gates to acts (model stride;
  * may be pre itself), the cell state to c (may be c_prev), tanh(c) to tc
@@ -96,20 +118,7 @@ void lstm_forward_step(const float *pre, long pre_ms, const float *rec, float *a
             const float *cp = c_prev ? c_prev + r : 0;
             float *a = acts + m * acts_ms + b * 4 * H, *t = tc ? tc + r : 0;
             float *hr = h + m * h_ms + b * H;
-            /* the switch sits inside the threaded loop: OpenMP outlines the loop
-             * before inlining, so flags passed from outside it are no constants */
-#define ROW(Q, CP, TC) forward_row(p, q, a, cp, c + r, t, hr, H, Q, CP, TC)
-            switch (flags) {
-            case 0: ROW(0, 0, 0); break;
-            case 1: ROW(0, 0, 1); break;
-            case 2: ROW(0, 1, 0); break;
-            case 3: ROW(0, 1, 1); break;
-            case 4: ROW(1, 0, 0); break;
-            case 5: ROW(1, 0, 1); break;
-            case 6: ROW(1, 1, 0); break;
-            default: ROW(1, 1, 1); break;
-            }
-#undef ROW
+            FORWARD[flags](p, q, a, cp, c + r, t, hr, H);
         }
     }
 }
@@ -133,6 +142,25 @@ INLINE void backward_row(const float *a, const float *cp, const float *tc, const
     }
 }
 
+#define BACKWARD_VARIANT(NAME, CP, DH, DC)                                                   \
+    NOINLINE void NAME(const float *a, const float *cp, const float *tc, const float *g,     \
+                       const float *dh, float *dc, float *d, long H) {                        \
+        backward_row(a, cp, tc, g, dh, dc, d, H, CP, DH, DC);                                 \
+    }
+BACKWARD_VARIANT(backward_000, 0, 0, 0)
+BACKWARD_VARIANT(backward_001, 0, 0, 1)
+BACKWARD_VARIANT(backward_010, 0, 1, 0)
+BACKWARD_VARIANT(backward_011, 0, 1, 1)
+BACKWARD_VARIANT(backward_100, 1, 0, 0)
+BACKWARD_VARIANT(backward_101, 1, 0, 1)
+BACKWARD_VARIANT(backward_110, 1, 1, 0)
+BACKWARD_VARIANT(backward_111, 1, 1, 1)
+
+typedef void (*backward_fn)(const float *, const float *, const float *, const float *,
+                            const float *, float *, float *, long);
+static const backward_fn BACKWARD[8] = {backward_000, backward_001, backward_010, backward_011,
+                                        backward_100, backward_101, backward_110, backward_111};
+
 /* The gradient of step t's gate pre-activations, dg (model stride), from the
  * gradient reaching its h: gh (model stride) plus dh (contiguous; NULL for
  * none). dc carries the gradient of the cell state from step t + 1 (read only
@@ -149,18 +177,7 @@ void lstm_backward_step(const float *acts, const float *c_prev, const float *tc,
             const float *a = acts + r * 4, *cp = c_prev ? c_prev + r : 0;
             const float *g = gh + m * gh_ms + b * H, *dhr = dh ? dh + r : 0;
             float *d = dg + m * dg_ms + b * 4 * H;
-#define ROW(CP, DH, DC) backward_row(a, cp, tc + r, g, dhr, dc + r, d, H, CP, DH, DC)
-            switch (flags) {
-            case 0: ROW(0, 0, 0); break;
-            case 1: ROW(0, 0, 1); break;
-            case 2: ROW(0, 1, 0); break;
-            case 3: ROW(0, 1, 1); break;
-            case 4: ROW(1, 0, 0); break;
-            case 5: ROW(1, 0, 1); break;
-            case 6: ROW(1, 1, 0); break;
-            default: ROW(1, 1, 1); break;
-            }
-#undef ROW
+            BACKWARD[flags](a, cp, tc + r, g, dhr, dc + r, d, H);
         }
     }
 }
