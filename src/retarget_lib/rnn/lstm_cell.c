@@ -50,7 +50,8 @@ static inline float tanh_(float x) {
 }
 
 /* The loops below take their optional arguments as compile-time flags, and
- * each combination is a function of its own (VARIANTS), so that every variant
+ * each combination is a function of its own (FORWARD_VARIANT, BACKWARD_VARIANT),
+ * so that every variant
  * is a loop without branches that compilers vectorise on any SIMD width: a
  * branch on a NULL pointer inside the loop stops gcc from vectorising it for
  * AVX2, and inlined into the threaded loops below, some variants were left
