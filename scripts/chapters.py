@@ -105,11 +105,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"no such notebook: {', '.join(map(str, missing))}")
     if args.elsewhere:
         here = machine()
-        stored = {
-            p: nbformat.read(p, as_version=4).metadata.get(META, {}).get("executed_on")
+        stored = (
+            (p, nbformat.read(p, as_version=4).metadata.get(META, {}).get("executed_on"))
             for p in chapters
-        }
-        others = {p: there for p, there in stored.items() if there != here}
+        )
+        others = {p: there for p, there in stored if there != here}
         if others:
             print(f"this machine: {here}")
         for path, there in others.items():
