@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from retarget_lib.markers import BLENDSHAPES
-from retarget_lib.rnn import RNNConfig, RNNRetargeter, fit_many, postprocess, quantise
+from retarget_lib.rnn import RNNConfig, RNNRetargeter, fit_many, fit_shared, postprocess, quantise
 from retarget_lib.rnn.batched import (
     ENV_MALLOC,
     ModelSpec,
@@ -292,6 +292,43 @@ def test_fit_many_equals_separate_fits_and_is_deterministic():
     np.testing.assert_array_equal(a, b)
 
 
+def test_shared_fits_train_a_model_two_configurations_hold_once_with_the_same_result(
+    monkeypatch,
+):
+    from retarget_lib.rnn import batched
+
+    frames, weights = _sequence()
+    lstm = RNNConfig(blendshapes=("smile", "mouth_open"), **SMALL)
+    blstm = replace(lstm, direction="blstm")
+    dropped = replace(lstm, dropout=0.25)
+    sets = [np.arange(10, 700), np.arange(700, 1400)]
+    sizes = []
+    real_train = batched.train
+
+    def counted(stack, specs, *args, **kwargs):
+        sizes.append(len(specs))
+        return real_train(stack, specs, *args, **kwargs)
+
+    monkeypatch.setattr(batched, "train", counted)
+    (a, b, c), seconds = fit_shared([lstm, blstm, dropped], frames, weights, sets, progress=False)
+    shared = sum(sizes)
+    sizes.clear()
+    alone = [fit_many(cfg, frames, weights, sets, progress=False) for cfg in (lstm, blstm, dropped)]
+    # the LSTM's models are the BLSTM's backward ones; the dropout run shares nothing
+    n_lstm = sum(len(x) for r in alone[0] for x in r.slots)
+    assert shared == sum(sizes) - n_lstm
+    q = np.arange(20, 1450, 7)
+    for together, apart in zip((a, b, c), alone, strict=True):
+        for r, s in zip(together, apart, strict=True):
+            np.testing.assert_array_equal(
+                r.predict_windows(frames, q), s.predict_windows(frames, q)
+            )
+            assert r.slots == s.slots and len(r.losses) == len(s.losses)
+            for x, y in zip(r.losses, s.losses, strict=True):  # a mean over a batch may
+                np.testing.assert_allclose(x, y, rtol=1e-6)  # round apart in a larger stack
+    assert len(seconds) == 3 and seconds[1] >= seconds[0] > 0
+
+
 def test_a_blendshape_trains_the_same_model_with_or_without_the_others():
     frames, weights = _sequence()
     both = RNNConfig(direction="blstm", blendshapes=("smile", "mouth_open"), **SMALL)
@@ -406,6 +443,30 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
         experiments.cross_validate(replace(cfg, steps=6), run_data=run, window=9, scale=False)
     longer = experiments.cross_validate(cfg, run_data=run, profile_name="book", window=21)
     assert not longer.cached and longer.column() != first.column()  # other windows
+
+
+def test_configurations_cross_validated_together_score_as_each_alone(tmp_path, monkeypatch):
+    from retarget_lib import experiments
+
+    run = _run_data()
+    lstm = experiments.thesis_config(blendshapes=("smile",), hidden=200, steps=3)
+    setups = {
+        "lstm": lstm,
+        "blstm": replace(lstm, direction="blstm"),  # holds the LSTM's models
+        "long": replace(lstm, steps=7),  # 13-frame windows: trained apart
+    }
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path / "together"))
+    together = experiments.cross_validate_many(setups, run_data=run, profile_name="book")
+    assert list(together) == list(setups) and not any(r.cached for r in together.values())
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path / "alone"))
+    for name, cfg in setups.items():
+        alone = experiments.cross_validate(cfg, run_data=run, profile_name="book")
+        assert alone.folds == together[name].folds and alone.counts == together[name].counts
+        np.testing.assert_allclose(alone.first_loss, together[name].first_loss, rtol=1e-6)
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path / "together"))
+    again = experiments.cross_validate_many(setups, run_data=run, profile_name="book")
+    assert all(r.cached for r in again.values())  # each cached under its own key
+    assert again["blstm"].column() == together["blstm"].column()
 
 
 def test_untrained_blendshapes_take_their_solved_weights_in_the_cost(monkeypatch, tmp_path):

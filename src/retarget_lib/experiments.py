@@ -28,7 +28,11 @@ training pool ``windows_per_expression`` windows of each expression, split
 into five random folds. Each fold's models are trained on the other four;
 the fold's cost is the thesis's cost (:func:`retarget_lib.cost.cost`) of
 the predicted weights of its windows' middle frames. All five folds train
-together in one stack.
+together in one stack. :func:`cross_validate_many` runs a grid of
+configurations and trains a model that several of them hold only once (an
+LSTM's models are the backward models of the BLSTM with the same settings;
+runs that differ only in the first stage hold the same second-stage
+models); each result is the one :func:`cross_validate` gives alone.
 
 **The final model.** :func:`final_retargeter` trains one retargeter on all
 of those windows, no fold held out, as the thesis trained its best setup
@@ -55,18 +59,19 @@ import os
 import tempfile
 import time
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from functools import cache
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
 from . import cost, data, protocol
 from .markers import BLENDSHAPES, input_features
 from .rig import Rig
-from .rnn import RNNConfig, RNNRetargeter, fit_many, kernel
+from .rnn import RNNConfig, RNNRetargeter, fit_shared, kernel
 from .rnn.batched import window_flops
 from .rnn.quantise import to_integers
 
@@ -74,6 +79,7 @@ ENV_PROFILE = "RETARGET_PROFILE"
 ENV_CACHE = "RETARGET_CACHE"
 FOLDS = 5
 _RESULT_FORMAT = 1
+K = TypeVar("K")
 
 
 @dataclass(frozen=True)
@@ -169,7 +175,9 @@ class CVResult:
             predicted, over all folds and blendshapes (Table 5 shows 0..9).
         target_counts: the same count for the solved targets of the test windows.
         windows: training windows per expression.
-        train_s, predict_s: seconds spent training and predicting (all folds).
+        train_s, predict_s: seconds spent training and predicting (all folds);
+            a model that :func:`cross_validate_many` trained for several
+            configurations counts in full in each one's ``train_s``.
         first_loss: the first stage's training loss (mean over its models) every
             ``loss_every`` iterations, for judging whether training had converged.
         loss_every: iterations between the entries of ``first_loss``.
@@ -465,28 +473,88 @@ def cross_validate(
             a longer window draws other windows, which lets runs with
             different time steps share one training set.
     """
-    prof, cfg, frames_per_window, progress, book = _prepare(
-        config, profile_name, scale, window, progress, run_data, "cross_validate"
-    )
-    key = _key(cfg, prof, seed, stratified, frames_per_window, book.fingerprint)
-    path = cache_dir() / f"{key}.json"
-    if use_cache and path.is_file():
-        return _from_json(json.loads(path.read_text()), cfg)
-    corpus = book.corpus
-    windows = _training_windows(book, prof, frames_per_window, seed)
-    parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
-    middles = windows.middle
-    t0 = time.perf_counter()
-    models = fit_many(
-        cfg,
-        corpus.frames,
-        corpus.weights,
-        [np.delete(middles, p) for p in parts],
+    return cross_validate_many(
+        {0: config},
+        profile_name=profile_name,
+        scale=scale,
+        seed=seed,
+        stratified=stratified,
+        use_cache=use_cache,
+        run_data=run_data,
         device=device,
         progress=progress,
-    )
-    train_s = time.perf_counter() - t0
+        window=window,
+    )[0]
+
+
+def cross_validate_many(
+    configs: Mapping[K, RNNConfig],
+    *,
+    profile_name: str | None = None,
+    scale: bool = True,
+    seed: int = 0,
+    stratified: bool = False,
+    use_cache: bool = True,
+    run_data: RunData | None = None,
+    device: str | None = None,
+    progress: bool | None = None,
+    window: int | None = None,
+) -> dict[K, CVResult]:
+    """:func:`cross_validate` of each configuration of ``configs``, by the same keys.
+
+    The arguments after ``configs`` are :func:`cross_validate`'s, for all of
+    them. The configurations that are not in the cache and draw the same
+    windows are trained together (:func:`retarget_lib.rnn.model.fit_shared`),
+    so that a model two of them hold (an LSTM's is the backward model of the
+    BLSTM with the same settings) is trained once. Each result is the one
+    :func:`cross_validate` gives for its configuration alone, and is cached
+    as such; its ``train_s`` counts a shared model in full.
+    """
+    prof, book = profile(profile_name), run_data or book_data()
+    results: dict[K, CVResult] = {}
+    todo: dict[int, list[tuple[K, RNNConfig, Path]]] = {}
+    for name, config in configs.items():
+        _, cfg, frames_per_window, shown, _ = _prepare(
+            config, profile_name, scale, window, progress, book, "cross_validate"
+        )
+        key = _key(cfg, prof, seed, stratified, frames_per_window, book.fingerprint)
+        path = cache_dir() / f"{key}.json"
+        if use_cache and path.is_file():
+            results[name] = _from_json(json.loads(path.read_text()), cfg)
+        else:
+            todo.setdefault(frames_per_window, []).append((name, cfg, path))
+    for frames_per_window, group in todo.items():
+        windows = _training_windows(book, prof, frames_per_window, seed)
+        parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
+        trained, seconds = fit_shared(
+            [cfg for _, cfg, _ in group],
+            book.corpus.frames,
+            book.corpus.weights,
+            [np.delete(windows.middle, p) for p in parts],
+            device=device,
+            progress=shown,
+        )
+        for (name, cfg, path), models, train_s in zip(group, trained, seconds, strict=True):
+            result = _scored(cfg, prof, book, models, windows.middle, parts, train_s, device)
+            if use_cache:
+                _write_json(path, result)
+            results[name] = result
+    return {name: results[name] for name in configs}
+
+
+def _scored(
+    cfg: RNNConfig,
+    prof: Profile,
+    book: RunData,
+    models: list[RNNRetargeter],
+    middles: np.ndarray,
+    parts: list[np.ndarray],
+    train_s: float,
+    device: str | None,
+) -> CVResult:
+    """The result of trained folds ``models``: each scored on its part of the windows ``middles``."""
     t0 = time.perf_counter()
+    corpus = book.corpus
     folds, solved = [], []
     counts = np.zeros(101, dtype=np.int64)
     target_counts = np.zeros(101, dtype=np.int64)
@@ -503,9 +571,9 @@ def cross_validate(
             to_integers(corpus.weights[test][:, chosen]).ravel(), minlength=101
         )
     every = max(1, cfg.first_iterations // 100)
-    first = [(np.asarray(c), len(x)) for c, x in zip(models[0].losses, models[0].slots, strict=True) if x[0].stage == 0]  # fmt: skip
-    mean_loss = np.average(np.stack([c for c, _ in first]), axis=0, weights=[n for _, n in first])
-    result = CVResult(
+    first = [c for r in models for c, x in zip(r.losses, r.slots, strict=True) if x[0].stage == 0]
+    mean_loss = np.concatenate(first, axis=1).mean(axis=1)  # over every fold's first-stage models
+    return CVResult(
         config=cfg,
         profile=prof.name,
         folds=tuple(folds),
@@ -518,9 +586,6 @@ def cross_validate(
         first_loss=tuple(float(v) for v in mean_loss[::every]),
         loss_every=every,
     )
-    if use_cache:
-        _write_json(path, result)
-    return result
 
 
 def _write_json(path: Path, result: CVResult) -> None:

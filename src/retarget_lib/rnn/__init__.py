@@ -7,7 +7,7 @@
 * :mod:`.postprocess`: the smoothing of section 4.2.
 """
 
-from .model import DIRECTIONS, INPUTS, RNNConfig, RNNRetargeter, fit_many
+from .model import DIRECTIONS, INPUTS, RNNConfig, RNNRetargeter, fit_many, fit_shared
 from .postprocess import READINGS, postprocess
 from .quantise import SCHEMES, join_weights, split_weights
 
@@ -19,6 +19,7 @@ __all__ = [
     "RNNConfig",
     "RNNRetargeter",
     "fit_many",
+    "fit_shared",
     "join_weights",
     "postprocess",
     "split_weights",

@@ -672,8 +672,11 @@ def train(
     learning_rate: float = 0.001,
     progress: bool | None = None,
     description: str = "training",
-) -> list[float]:
-    """Train every model of ``stack`` on its spec with Adam; returns the mean loss per iteration.
+) -> np.ndarray:
+    """Train every model of ``stack`` on its spec with Adam; returns each model's loss per iteration.
+
+    The losses are ``(iterations, M)``: column ``m`` is model ``m``'s mean
+    cross-entropy over its mini-batch.
 
     Each model draws its own mini-batch (``batch`` examples with replacement
     from its own examples) every iteration, from a generator seeded by its
@@ -697,7 +700,7 @@ def train(
     everything = reads_everything(features, columns)
     optimiser = _adam(stack.parameters(), learning_rate)
     rows = torch.arange(len(specs), device=device)[:, None]
-    totals: list[torch.Tensor] = []
+    losses: list[torch.Tensor] = []
     stack.train()
     with tqdm(total=iterations, desc=description, disable=_quiet(progress, iterations)) as bar:
         for pick in _batches(sizes, [s.seed for s in specs], iterations, batch, device):
@@ -707,14 +710,16 @@ def train(
             loss = nn.functional.cross_entropy(
                 scores.reshape(-1, scores.shape[-1]), y.reshape(-1), reduction="none"
             )
-            total = loss.reshape(len(specs), batch).mean(dim=1).sum()
+            each = loss.reshape(len(specs), batch).mean(dim=1)
             optimiser.zero_grad(set_to_none=True)
-            total.backward()
+            each.sum().backward()
             optimiser.step()
-            totals.append(total.detach())  # read back once at the end, not every iteration
+            losses.append(each.detach())  # read back once at the end, not every iteration
             bar.update()
     stack.eval()
-    return [value / len(specs) for value in torch.stack(totals).tolist()] if totals else []
+    if not losses:
+        return np.zeros((0, len(specs)))
+    return torch.stack(losses).cpu().numpy().astype(np.float64)
 
 
 @torch.inference_mode()

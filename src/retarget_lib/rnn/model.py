@@ -28,6 +28,7 @@ middle value, and :attr:`RNNRetargeter.untrained` lists those dozens.
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -149,7 +150,7 @@ class RNNRetargeter:
         self.mean = np.zeros(3 * len(FACE_MARKERS))
         self.scale = np.ones(3 * len(FACE_MARKERS))
         self.untrained: list[tuple[str, int]] = []
-        self.losses: list[list[float]] = []
+        self.losses: list[np.ndarray] = []  # per stack: (iterations, models) training losses
 
     # ------------------------------------------------------------------ training
 
@@ -371,17 +372,18 @@ def _features(
 
 
 def _read_rows(
-    middles: list[np.ndarray], margins: tuple[int, int]
+    middles: list[np.ndarray], margins: tuple[int, int] | list[tuple[int, int]]
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """The frames that the windows around ``middles`` read, and each middle's place among them.
 
     Features are computed for these frames only, not for a whole corpus. A
     window's frames are consecutive, so they stay consecutive among the rows
-    and the models' offsets apply unchanged to the new positions.
+    and the models' offsets apply unchanged to the new positions. A list of
+    margins reads the frames that any of them needs.
     """
-    before, after = margins
-    span = np.arange(-before, after + 1)
-    rows = np.unique(np.concatenate([(m[:, None] + span).ravel() for m in middles]))
+    spans = [np.arange(-before, after + 1) for before, after in np.atleast_2d(margins)]
+    read = [(m[:, None] + span).ravel() for m in middles for span in spans]
+    rows = np.unique(np.concatenate(read))
     return rows, [np.searchsorted(rows, m) for m in middles]
 
 
@@ -432,7 +434,35 @@ def fit_many(
     on the configuration's seed, its blendshape, side, stage and dozen, not on
     the other models or on which training set it belongs to.
     """
-    cfg = config
+    trained, _ = fit_shared(
+        [config], frames, weights, train_middles, device=device, progress=progress
+    )
+    return trained[0]
+
+
+def fit_shared(
+    configs: list[RNNConfig],
+    frames: np.ndarray,
+    weights: np.ndarray,
+    train_middles: list[np.ndarray],
+    *,
+    device: str | None = None,
+    progress: bool | None = None,
+) -> tuple[list[list[RNNRetargeter]], list[float]]:
+    """:func:`fit_many` of several configurations on the same training sets, each model trained once.
+
+    Two configurations can hold the same model: an LSTM's model is the
+    backward model of the BLSTM with the same settings (same offsets, inputs,
+    seed, examples and training). Such a model is trained once and serves
+    both. Models without dropout that train alike share a stack whichever
+    configuration they come from; a configuration with dropout keeps its
+    stacks to itself, because its masks are drawn for a whole stack.
+
+    Returns each configuration's retargeters (one per training set) and its
+    training seconds: the time of the stacks that hold its models, each
+    stack's time shared out by its models, so that a model two configurations
+    share counts in full for each.
+    """
     dev = _device(device)
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (len(frames), len(BLENDSHAPES)):
@@ -442,60 +472,50 @@ def fit_many(
     if not np.isfinite(mean).all():
         raise ValueError("frames has missing or infinite values; clean them first")
     scale[scale == 0] = 1.0
-    folds = [_check_middles(m, len(frames), cfg.margins) for m in train_middles]
+    margins = [cfg.margins for cfg in configs]
+    folds = [np.asarray(m, dtype=np.int64) for m in train_middles]
+    for cfg in configs:
+        folds = [_check_middles(m, len(frames), cfg.margins) for m in folds]
     if any(len(m) == 0 for m in folds):
         raise ValueError("fit: every training set needs at least one middle frame")
-    rows, local = _read_rows(folds, cfg.margins)
+    t0 = time.perf_counter()
+    rows, local = _read_rows(folds, margins)
     feats = _features(frames[rows], mean, scale, dev)
-    chosen = [BLENDSHAPES.index(b) for b in cfg.blendshapes]
-    sizes = n_second(cfg.scheme)
-    models: list[tuple[int, _Slot, batched.ModelSpec]] = []
-    untrained: list[list[tuple[str, int]]] = [[] for _ in folds]
-    for f, (absolute, mids) in enumerate(zip(folds, local, strict=True)):
-        for b in chosen:
-            first, second = split_weights(w[absolute, b], cfg.scheme)
-            cols = input_features(BLENDSHAPES[b], cfg.inputs)
-            for s, side in enumerate(cfg.sides):
-                offs = cfg.offsets(side)
-                models.append(
-                    (f, _Slot(b, s, 0, 0), batched.ModelSpec(
-                        mids, first, n_first(cfg.scheme), offs, cols, batched.combined_seed(cfg.seed, b, s, 0, 0)
-                    ))
-                )  # fmt: skip
-                for d, size in enumerate(sizes):
-                    if size == 1:  # one value in the dozen (every class of "basic")
-                        continue
-                    sel = first == d
-                    if not sel.any():
-                        if s == 0:
-                            untrained[f].append((BLENDSHAPES[b], d))
-                        continue
-                    models.append(
-                        (f, _Slot(b, s, 1, d), batched.ModelSpec(
-                            mids[sel], second[sel], size, offs, cols, batched.combined_seed(cfg.seed, b, s, 1, d)
-                        ))
-                    )  # fmt: skip
-    out = [RNNRetargeter(cfg) for _ in folds]
-    for r, missing in zip(out, untrained, strict=True):
-        r.mean, r.scale, r.untrained = mean, scale, missing
-    settings = {
-        0: (cfg.first_iterations, cfg.first_batch, "first stage"),
-        1: (cfg.second_iterations, cfg.second_batch, "second stage"),
-    }
-    # one stack per stage and input size: no model pays for another's wider input
-    keys = sorted({(slot.stage, len(spec.columns)) for _, slot, spec in models})
-    for stage, width in keys:
-        group = [m for m in models if m[1].stage == stage and len(m[2].columns) == width]
-        iterations, batch, label = settings[stage]
+    setup_s = time.perf_counter() - t0
+    # every model once: its key says all that its training depends on
+    unique: dict[tuple, _Model] = {}
+    uses: list[list[tuple[int, _Slot, _Model]]] = []
+    out: list[list[RNNRetargeter]] = []
+    for c, cfg in enumerate(configs):
+        uses.append([])
+        out.append([RNNRetargeter(cfg) for _ in folds])
+        for f, (absolute, mids) in enumerate(zip(folds, local, strict=True)):
+            r = out[c][f]
+            r.mean, r.scale = mean, scale
+            for slot, spec in _model_specs(cfg, w[absolute], mids, r.untrained):
+                stack_key = _stack_key(cfg, slot.stage, len(spec.columns), c)
+                key = (stack_key, f, slot.blendshape, slot.dozen, spec.seed,
+                       tuple(spec.offsets), tuple(spec.columns))  # fmt: skip
+                model = unique.setdefault(key, _Model(stack_key, c, spec))
+                uses[c].append((f, slot, model))
+    stacks: dict[tuple, list[_Model]] = {}
+    for model in unique.values():
+        stacks.setdefault(model.stack_key, []).append(model)
+    trained: list[batched.StackedLSTM] = []  # first stages first, narrow inputs first
+    for stack_key, group in sorted(stacks.items(), key=lambda kv: kv[0][:2]):
+        cfg = configs[group[0].config]  # one with the stack's settings
+        iterations, batch, label = (
+            (cfg.first_iterations, cfg.first_batch, "first stage")
+            if stack_key[0] == 0
+            else (cfg.second_iterations, cfg.second_batch, "second stage")
+        )
         if iterations == 0:
             continue
-        specs = [g[2] for g in group]
-        stack = _new_stack(
-            cfg,
-            [len(s.columns) for s in specs],
-            [s.n_classes for s in specs],
-            [s.seed for s in specs],
-        ).to(dev)
+        specs = [m.spec for m in group]
+        t0 = time.perf_counter()
+        widths, classes, seeds = ([len(s.columns) for s in specs], [s.n_classes for s in specs],
+                                  [s.seed for s in specs])  # fmt: skip
+        stack = _new_stack(cfg, widths, classes, seeds).to(dev)
         losses = batched.train(
             stack,
             specs,
@@ -504,13 +524,75 @@ def fit_many(
             batch=batch,
             learning_rate=cfg.learning_rate,
             progress=progress,
-            description=f"{label}: {len(specs)} models of {width} inputs",
+            description=f"{label}: {len(specs)} models of {stack_key[1]} inputs",
         )
-        for f, r in enumerate(out):
-            idx = [i for i, g in enumerate(group) if g[0] == f]
-            if not idx:
-                continue
-            r.stacks.append(stack.subset(idx))
-            r.slots.append([group[i][1] for i in idx])
-            r.losses.append(losses)
-    return out
+        share = (time.perf_counter() - t0) / len(group)
+        for i, m in enumerate(group):
+            m.stack, m.index, m.losses, m.seconds = stack, i, losses[:, i], share
+        trained.append(stack)
+    seconds = []
+    for c in range(len(configs)):
+        for f, r in enumerate(out[c]):
+            for stack in trained:
+                held = [(slot, m) for g, slot, m in uses[c] if g == f and m.stack is stack]
+                if not held:
+                    continue
+                r.stacks.append(stack.subset([m.index for _, m in held]))
+                r.slots.append([slot for slot, _ in held])
+                r.losses.append(np.stack([m.losses for _, m in held], axis=1))
+        seconds.append(setup_s + sum(m.seconds for _, _, m in uses[c]))
+    return out, seconds
+
+
+@dataclass(eq=False)
+class _Model:
+    """One model to train for :func:`fit_shared`, and where it ended up."""
+
+    stack_key: tuple
+    config: int  # the first configuration that holds it
+    spec: batched.ModelSpec
+    stack: batched.StackedLSTM | None = None
+    index: int = 0
+    losses: np.ndarray | None = None
+    seconds: float = 0.0
+
+
+def _stack_key(cfg: RNNConfig, stage: int, width: int, config_index: int) -> tuple:
+    """What models must share to train in one stack (with dropout: their configuration too)."""
+    first = stage == 0
+    iterations = cfg.first_iterations if first else cfg.second_iterations
+    batch = cfg.first_batch if first else cfg.second_batch
+    own = (config_index,) if cfg.dropout else ()
+    return (stage, width, cfg.scheme, cfg.direction == "bidirectional", cfg.steps, cfg.hidden,
+            cfg.layers, cfg.dropout, iterations, batch, cfg.learning_rate, *own)  # fmt: skip
+
+
+def _model_specs(
+    cfg: RNNConfig, w: np.ndarray, mids: np.ndarray, untrained: list[tuple[str, int]]
+) -> list[tuple[_Slot, batched.ModelSpec]]:
+    """The models of one retargeter of ``cfg`` on targets ``w`` at ``mids``.
+
+    Dozens without an example get no model and are added to ``untrained``.
+    """
+    sizes = n_second(cfg.scheme)
+    models = []
+    for b in [BLENDSHAPES.index(b) for b in cfg.blendshapes]:
+        first, second = split_weights(w[:, b], cfg.scheme)
+        cols = input_features(BLENDSHAPES[b], cfg.inputs)
+        for s, side in enumerate(cfg.sides):
+            offs = cfg.offsets(side)
+            seed = batched.combined_seed(cfg.seed, b, s, 0, 0)
+            spec = batched.ModelSpec(mids, first, n_first(cfg.scheme), offs, cols, seed)
+            models.append((_Slot(b, s, 0, 0), spec))
+            for d, size in enumerate(sizes):
+                if size == 1:  # one value in the dozen (every class of "basic")
+                    continue
+                sel = first == d
+                if not sel.any():
+                    if s == 0:
+                        untrained.append((BLENDSHAPES[b], d))
+                    continue
+                seed = batched.combined_seed(cfg.seed, b, s, 1, d)
+                spec = batched.ModelSpec(mids[sel], second[sel], size, offs, cols, seed)
+                models.append((_Slot(b, s, 1, d), spec))
+    return models
