@@ -302,31 +302,39 @@ def test_shared_fits_train_a_model_two_configurations_hold_once_with_the_same_re
     blstm = replace(lstm, direction="blstm")
     dropped = replace(lstm, dropout=0.25)
     sets = [np.arange(10, 700), np.arange(700, 1400)]
-    sizes = []
+    events = []
     real_train = batched.train
 
     def counted(stack, specs, *args, **kwargs):
-        sizes.append(len(specs))
+        events.append(len(specs))
         return real_train(stack, specs, *args, **kwargs)
 
     monkeypatch.setattr(batched, "train", counted)
-    (a, b, c), seconds = fit_shared([lstm, blstm, dropped], frames, weights, sets, progress=False)
-    shared = sum(sizes)
-    sizes.clear()
-    alone = [fit_many(cfg, frames, weights, sets, progress=False) for cfg in (lstm, blstm, dropped)]
-    # the LSTM's models are the BLSTM's backward ones; the dropout run shares nothing
+    together = {}
+    for c, trained, seconds in fit_shared([lstm, blstm, dropped], frames, weights, sets):
+        events.append(f"config {c}")
+        together[c] = trained, seconds
+    shared = sum(n for n in events if isinstance(n, int))
+    # the LSTM and the BLSTM share models, so they are a group, handed over
+    # before the dropout run (which shares nothing) trains
+    assert [e for e in events if isinstance(e, str)] == ["config 0", "config 1", "config 2"]
+    assert isinstance(events[events.index("config 1") + 1], int)
+    events.clear()
+    alone = [fit_many(cfg, frames, weights, sets) for cfg in (lstm, blstm, dropped)]
     n_lstm = sum(len(x) for r in alone[0] for x in r.slots)
-    assert shared == sum(sizes) - n_lstm
+    assert shared == sum(events) - n_lstm  # the LSTM's models are the BLSTM's backward ones
     q = np.arange(20, 1450, 7)
-    for together, apart in zip((a, b, c), alone, strict=True):
-        for r, s in zip(together, apart, strict=True):
+    for c, apart in enumerate(alone):
+        trained, seconds = together[c]
+        assert seconds > 0
+        for r, s in zip(trained, apart, strict=True):
             np.testing.assert_array_equal(
                 r.predict_windows(frames, q), s.predict_windows(frames, q)
             )
             assert r.slots == s.slots and len(r.losses) == len(s.losses)
             for x, y in zip(r.losses, s.losses, strict=True):  # a mean over a batch may
                 np.testing.assert_allclose(x, y, rtol=1e-6)  # round apart in a larger stack
-    assert len(seconds) == 3 and seconds[1] >= seconds[0] > 0
+    assert together[1][1] >= together[0][1]  # the BLSTM's time counts the shared models too
 
 
 def test_a_blendshape_trains_the_same_model_with_or_without_the_others():

@@ -526,7 +526,7 @@ def cross_validate_many(
     for frames_per_window, group in todo.items():
         windows = _training_windows(book, prof, frames_per_window, seed)
         parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
-        trained, seconds = fit_shared(
+        trained = fit_shared(
             [cfg for _, cfg, _ in group],
             book.corpus.frames,
             book.corpus.weights,
@@ -534,7 +534,8 @@ def cross_validate_many(
             device=device,
             progress=shown,
         )
-        for (name, cfg, path), models, train_s in zip(group, trained, seconds, strict=True):
+        for c, models, train_s in trained:  # scored as soon as its models are trained
+            name, cfg, path = group[c]
             result = _scored(cfg, prof, book, models, windows.middle, parts, train_s, device)
             if use_cache:
                 _write_json(path, result)

@@ -29,6 +29,7 @@ middle value, and :attr:`RNNRetargeter.untrained` lists those dozens.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -434,10 +435,10 @@ def fit_many(
     on the configuration's seed, its blendshape, side, stage and dozen, not on
     the other models or on which training set it belongs to.
     """
-    trained, _ = fit_shared(
+    [(_, trained, _)] = fit_shared(
         [config], frames, weights, train_middles, device=device, progress=progress
     )
-    return trained[0]
+    return trained
 
 
 def fit_shared(
@@ -448,7 +449,7 @@ def fit_shared(
     *,
     device: str | None = None,
     progress: bool | None = None,
-) -> tuple[list[list[RNNRetargeter]], list[float]]:
+) -> Iterator[tuple[int, list[RNNRetargeter], float]]:
     """:func:`fit_many` of several configurations on the same training sets, each model trained once.
 
     Two configurations can hold the same model: an LSTM's model is the
@@ -458,10 +459,15 @@ def fit_shared(
     configuration they come from; a configuration with dropout keeps its
     stacks to itself, because its masks are drawn for a whole stack.
 
-    Returns each configuration's retargeters (one per training set) and its
-    training seconds: the time of the stacks that hold its models, each
-    stack's time shared out by its models, so that a model two configurations
-    share counts in full for each.
+    The configurations are trained a group at a time, a group being those
+    that share models (directly or through another), and the iterator yields
+    each configuration of a group as ``(index in configs, retargeters (one
+    per training set), training seconds)`` before the next group trains, so
+    that only one group's models are held at once. The seconds are the time
+    of the stacks that hold the configuration's models, each stack's time
+    shared out by its models, so that a shared model counts in full for each
+    configuration that holds it. The arguments are checked before this
+    returns.
     """
     dev = _device(device)
     w = np.asarray(weights, dtype=np.float64)
@@ -472,14 +478,13 @@ def fit_shared(
     if not np.isfinite(mean).all():
         raise ValueError("frames has missing or infinite values; clean them first")
     scale[scale == 0] = 1.0
-    margins = [cfg.margins for cfg in configs]
     folds = [np.asarray(m, dtype=np.int64) for m in train_middles]
     for cfg in configs:
         folds = [_check_middles(m, len(frames), cfg.margins) for m in folds]
     if any(len(m) == 0 for m in folds):
         raise ValueError("fit: every training set needs at least one middle frame")
     t0 = time.perf_counter()
-    rows, local = _read_rows(folds, margins)
+    rows, local = _read_rows(folds, [cfg.margins for cfg in configs])
     feats = _features(frames[rows], mean, scale, dev)
     setup_s = time.perf_counter() - t0
     # every model once: its key says all that its training depends on
@@ -498,62 +503,89 @@ def fit_shared(
                        tuple(spec.offsets), tuple(spec.columns))  # fmt: skip
                 model = unique.setdefault(key, _Model(stack_key, c, spec))
                 uses[c].append((f, slot, model))
-    stacks: dict[tuple, list[_Model]] = {}
-    for model in unique.values():
-        stacks.setdefault(model.stack_key, []).append(model)
-    trained: list[batched.StackedLSTM] = []  # first stages first, narrow inputs first
-    for stack_key, group in sorted(stacks.items(), key=lambda kv: kv[0][:2]):
-        cfg = configs[group[0].config]  # one with the stack's settings
-        iterations, batch, label = (
-            (cfg.first_iterations, cfg.first_batch, "first stage")
-            if stack_key[0] == 0
-            else (cfg.second_iterations, cfg.second_batch, "second stage")
-        )
-        if iterations == 0:
-            continue
-        specs = [m.spec for m in group]
-        t0 = time.perf_counter()
-        widths, classes, seeds = ([len(s.columns) for s in specs], [s.n_classes for s in specs],
-                                  [s.seed for s in specs])  # fmt: skip
-        stack = _new_stack(cfg, widths, classes, seeds).to(dev)
-        losses = batched.train(
-            stack,
-            specs,
-            feats,
-            iterations=iterations,
-            batch=batch,
-            learning_rate=cfg.learning_rate,
-            progress=progress,
-            description=f"{label}: {len(specs)} models of {stack_key[1]} inputs",
-        )
-        share = (time.perf_counter() - t0) / len(group)
-        for i, m in enumerate(group):
-            m.stack, m.index, m.losses, m.seconds = stack, i, losses[:, i], share
-        trained.append(stack)
-    seconds = []
-    for c in range(len(configs)):
-        for f, r in enumerate(out[c]):
-            for stack in trained:
-                held = [(slot, m) for g, slot, m in uses[c] if g == f and m.stack is stack]
-                if not held:
-                    continue
-                r.stacks.append(stack.subset([m.index for _, m in held]))
-                r.slots.append([slot for slot, _ in held])
-                r.losses.append(np.stack([m.losses for _, m in held], axis=1))
-        seconds.append(setup_s + sum(m.seconds for _, _, m in uses[c]))
-    return out, seconds
+    return _trained_groups(configs, feats, uses, out, setup_s, progress)
+
+
+def _trained_groups(
+    configs: list[RNNConfig],
+    feats: torch.Tensor,
+    uses: list[list[tuple[int, _Slot, _Model]]],
+    out: list[list[RNNRetargeter]],
+    setup_s: float,
+    progress: bool | None,
+) -> Iterator[tuple[int, list[RNNRetargeter], float]]:
+    """:func:`fit_shared`'s training, one group of configurations that share models at a time."""
+    for group in _sharing_groups(uses):
+        stacks: dict[tuple, list[_Model]] = {}
+        for model in dict.fromkeys(m for c in group for _, _, m in uses[c]):
+            stacks.setdefault(model.stack_key, []).append(model)
+        for stack_key, members in sorted(stacks.items(), key=lambda kv: kv[0][:2]):
+            cfg = configs[members[0].config]  # one with the stack's settings
+            iterations, batch, label = (
+                (cfg.first_iterations, cfg.first_batch, "first stage")
+                if stack_key[0] == 0
+                else (cfg.second_iterations, cfg.second_batch, "second stage")
+            )
+            if iterations == 0:
+                continue
+            specs = [m.spec for m in members]
+            t0 = time.perf_counter()
+            widths, classes, seeds = ([len(s.columns) for s in specs], [s.n_classes for s in specs],
+                                      [s.seed for s in specs])  # fmt: skip
+            stack = _new_stack(cfg, widths, classes, seeds).to(feats.device)
+            losses = batched.train(
+                stack,
+                specs,
+                feats,
+                iterations=iterations,
+                batch=batch,
+                learning_rate=cfg.learning_rate,
+                progress=progress,
+                description=f"{label}: {len(specs)} models of {stack_key[1]} inputs",
+            )
+            share = (time.perf_counter() - t0) / len(members)
+            place = {m: i for i, m in enumerate(members)}
+            for m in members:
+                m.seconds = share
+            for c in group:  # each retargeter takes its models from the stack
+                for f, r in enumerate(out[c]):
+                    held = [(slot, place[m]) for g, slot, m in uses[c] if g == f and m in place]
+                    if held:
+                        r.stacks.append(stack.subset([i for _, i in held]))
+                        r.slots.append([slot for slot, _ in held])
+                        r.losses.append(losses[:, [i for _, i in held]])
+        for c in group:
+            trained, out[c] = out[c], []  # held by the caller only
+            yield c, trained, setup_s + sum(m.seconds for _, _, m in uses[c])
+
+
+def _sharing_groups(uses: list[list[tuple[int, _Slot, _Model]]]) -> list[list[int]]:
+    """The configurations that share a model, directly or through others, in groups."""
+    parent = list(range(len(uses)))
+
+    def root(c: int) -> int:
+        while parent[c] != c:
+            c = parent[c]
+        return c
+
+    first: dict[_Model, int] = {}
+    for c, used in enumerate(uses):
+        for _, _, m in used:
+            a, b = root(c), root(first.setdefault(m, c))
+            parent[max(a, b)] = min(a, b)
+    groups: dict[int, list[int]] = {}
+    for c in range(len(uses)):
+        groups.setdefault(root(c), []).append(c)
+    return list(groups.values())
 
 
 @dataclass(eq=False)
 class _Model:
-    """One model to train for :func:`fit_shared`, and where it ended up."""
+    """One model to train for :func:`fit_shared`, and its share of its stack's time."""
 
     stack_key: tuple
     config: int  # the first configuration that holds it
     spec: batched.ModelSpec
-    stack: batched.StackedLSTM | None = None
-    index: int = 0
-    losses: np.ndarray | None = None
     seconds: float = 0.0
 
 
