@@ -54,4 +54,5 @@ dependencies:
       - nbval>=0.11
       - hypothesis>=6.100
       - ruff>=0.6
+      - mypy>=1.10
       - playwright>=1.45

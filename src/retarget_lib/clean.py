@@ -88,7 +88,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from itertools import pairwise
-from typing import overload
+from typing import cast, overload
 
 import numpy as np
 
@@ -149,7 +149,7 @@ class CleanReport:
         """``(marker, missing, eyelid, jump)`` frame counts for markers with any change."""
         counts = self.counts()
         return [
-            (name, *(int(counts[rule][m]) for rule in RULES))
+            cast("tuple[str, int, int, int]", (name, *(int(counts[rule][m]) for rule in RULES)))
             for m, name in enumerate(self.names)
             if any(counts[rule][m] for rule in RULES)
         ]
@@ -161,7 +161,7 @@ class CleanReport:
         if not rows:
             return f"no value changed ({frames} frames, {len(self.names)} markers)"
         header = ("marker", *RULES)
-        total = ("total", *(sum(row[i] for row in rows) for i in range(1, 4)))
+        total = ("total", *(sum(cast(int, row[i]) for row in rows) for i in range(1, 4)))
         width = max(len(header[0]), *(len(row[0]) for row in rows))
         lines = [f"frames changed per marker and rule, of {frames} frames"]
         for row in (header, *rows, total):
@@ -609,7 +609,8 @@ def _accept_reference(series: list[float | None], max_step: float) -> list[bool]
     for t, value in enumerate(series):
         if value is None:
             continue
-        if last is None or _may_follow(series[last], value, t - last, max_step):
+        # series[last] was accepted, so it is a value, not None.
+        if last is None or _may_follow(cast(float, series[last]), value, t - last, max_step):
             accepted[t] = True
             last = t
     return accepted
@@ -626,19 +627,21 @@ def _may_follow(u: float, v: float, k: int, max_step: float) -> bool:
 def _fill_reference(series: list[float | None], accepted: list[bool]) -> list[float]:
     """Linear interpolation between accepted values; the nearest one at the edges."""
     kept = [t for t, ok in enumerate(accepted) if ok]
-    out = []
-    for t, value in enumerate(series):
+    # Only accepted entries are read below, and an accepted entry is never None.
+    known = cast("list[float]", series)
+    out: list[float] = []
+    for t, value in enumerate(known):
         if accepted[t]:
             out.append(value)
             continue
         i = bisect.bisect(kept, t)
         if i == 0:
-            out.append(series[kept[0]])
+            out.append(known[kept[0]])
         elif i == len(kept):
-            out.append(series[kept[-1]])
+            out.append(known[kept[-1]])
         else:
             a, b = kept[i - 1], kept[i]
-            u, v = series[a], series[b]
+            u, v = known[a], known[b]
             out.append(u + (v - u) * ((t - a) / (b - a)))
     return out
 
@@ -690,7 +693,7 @@ def fault_catches(report: CleanReport, fault_masks: dict[str, np.ndarray]) -> li
     any_fault = np.zeros(shape, dtype=bool)
     for mask in fault_masks.values():
         any_fault |= mask
-    changed = report.changed.any(axis=2)
+    changed = cast(np.ndarray, report.changed.any(axis=2))
     out = []
     for kind, mask in [*fault_masks.items(), ("none", ~any_fault)]:
         n = int(mask.sum())

@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -165,7 +166,7 @@ def _check_coordinate_labels(path: Path, tokens: list[str], names: tuple[str, ..
         raise FormatError(path, 2, f"coordinate labels X01 Y01 Z01 ... Z61 expected: {detail}")
 
 
-def _parse_rows_slowly(path: Path, lines: list[bytes], first_line: int) -> None:
+def _parse_rows_slowly(path: Path, lines: list[bytes], first_line: int) -> NoReturn:
     """Walk the rows token by token and raise a FormatError at the first bad one.
 
     Used only after the fast parser has refused the file, to say exactly where and why.
@@ -356,7 +357,7 @@ def read_emo_evaluation(path: str | Path) -> list[Turn]:
         raise FormatError(path, None, "empty file; expected EmoEvaluation turn lines")
     turns: list[Turn] = []
     votes: list[str] = []
-    pending: tuple | None = None
+    pending: tuple[float, float, str, str, float, float, float] | None = None
 
     def flush() -> None:
         if pending is not None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -33,6 +33,10 @@ from .markers import (
     MARKERS,
     canonical_name,
 )
+
+if TYPE_CHECKING:
+    from mpl_toolkits.mplot3d.art3d import Line3D, Text3D
+    from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 View = Literal["front", "side", "3d"]
 
@@ -186,12 +190,21 @@ class FaceArtists:
         self.texts = []
         if labels:
             for name in self.names:
-                kw = {"fontsize": 6.5, "color": "0.25", "ha": "left", "va": "bottom"}
-                text = ax.text(0.0, 0.0, 0.0, name, **kw) if is_3d else ax.text(0, 0, name, **kw)
+                kw: dict[str, Any] = {
+                    "fontsize": 6.5,
+                    "color": "0.25",
+                    "ha": "left",
+                    "va": "bottom",
+                }
+                text = (
+                    cast("Axes3D", ax).text(0.0, 0.0, 0.0, name, **kw)
+                    if is_3d
+                    else ax.text(0, 0, name, **kw)
+                )
                 self.texts.append(text)
-        place = {"fontsize": _SMALL - 1, "color": "0.4", "transform": ax.transAxes}
+        place: dict[str, Any] = {"fontsize": _SMALL - 1, "color": "0.4", "transform": ax.transAxes}
         if is_3d:
-            self.note = ax.text2D(0.02, 0.02, "", **place)
+            self.note = cast("Axes3D", ax).text2D(0.02, 0.02, "", **place)
         else:
             self.note = ax.text(0.01, 0.01, "", **place)
         if legend:
@@ -209,11 +222,12 @@ class FaceArtists:
         ax = self.ax
         _style(ax)
         if self.view == "3d":
-            ax.set_xlabel("x (mm)", fontsize=_SMALL, labelpad=-8)
-            ax.set_ylabel("y (mm)", fontsize=_SMALL, labelpad=-8)
-            ax.set_zlabel("z (mm)", fontsize=_SMALL, labelpad=-8)
-            ax.tick_params(labelsize=_SMALL - 2, pad=-2)
-            ax.view_init(elev=12, azim=-70)
+            ax3d = cast("Axes3D", ax)
+            ax3d.set_xlabel("x (mm)", fontsize=_SMALL, labelpad=-8)
+            ax3d.set_ylabel("y (mm)", fontsize=_SMALL, labelpad=-8)
+            ax3d.set_zlabel("z (mm)", fontsize=_SMALL, labelpad=-8)
+            ax3d.tick_params(labelsize=_SMALL - 2, pad=-2)
+            ax3d.view_init(elev=12, azim=-70)
         else:
             horizontal = "x (mm, subject's left →)" if self.view == "front" else "y (mm, back →)"
             ax.set_xlabel(horizontal, fontsize=_SMALL)
@@ -237,10 +251,11 @@ class FaceArtists:
         lo, hi = points.min(axis=0), points.max(axis=0)
         if self.view == "3d":
             centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1.0) * (1 + margin)
-            self.ax.set_xlim(centre[0] - half, centre[0] + half)
-            self.ax.set_ylim(centre[1] - half, centre[1] + half)
-            self.ax.set_zlim(centre[2] - half, centre[2] + half)
-            self.ax.set_box_aspect((1, 1, 1))
+            ax3d = cast("Axes3D", self.ax)
+            ax3d.set_xlim(centre[0] - half, centre[0] + half)
+            ax3d.set_ylim(centre[1] - half, centre[1] + half)
+            ax3d.set_zlim(centre[2] - half, centre[2] + half)
+            ax3d.set_box_aspect((1, 1, 1))
             return
         h, v = (0, 2) if self.view == "front" else (1, 2)
         pad = margin * max(float((hi - lo)[[h, v]].max()), 1.0)
@@ -256,14 +271,14 @@ class FaceArtists:
         for group, idx in self.members.items():
             coords = self._coords(frame[idx[visible[idx]]])
             if self.view == "3d":
-                self.lines[group].set_data_3d(*coords)
+                cast("Line3D", self.lines[group]).set_data_3d(*coords)
             else:
                 self.lines[group].set_data(*coords)
         for text, point, shown in zip(self.texts, frame, visible, strict=False):
             text.set_visible(bool(shown))
             if shown:
                 if self.view == "3d":
-                    text.set_position_3d(tuple(point))
+                    cast("Text3D", text).set_position_3d(tuple(point))
                 else:
                     text.set_position(tuple(c[0] for c in self._coords(point[None])))
         missing = int((~visible).sum())
@@ -405,7 +420,7 @@ def expression_legend(ax: Axes, **kwargs: object) -> Legend:
     from matplotlib.patches import Patch
 
     handles = [Patch(facecolor=EXPRESSION_COLOURS[e], label=e) for e in (*EXPRESSIONS, "other")]
-    options = {
+    options: dict[str, Any] = {
         "fontsize": _SMALL - 1,
         "frameon": False,
         "loc": "upper left",

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -245,7 +245,7 @@ class Camera:
 
 def _check_size(size: object) -> tuple[int, int]:
     try:
-        w, h = (int(s) for s in size)  # type: ignore[union-attr]
+        w, h = (int(s) for s in size)  # type: ignore[attr-defined]
     except (TypeError, ValueError):
         raise ValueError(f"size must be (width, height), got {size!r}") from None
     if not (8 <= w <= _MAX_SIDE and 8 <= h <= _MAX_SIDE):
@@ -538,7 +538,8 @@ def render_sequence(
     """
     ch = _as_character(character)
     wh = _check_size(size)
-    w = _weights(weights, clip=clip, frames=True)
+    # No None check here: weights=None fails in len() below, as it always has.
+    w = cast(np.ndarray, _weights(weights, clip=clip, frames=True))
     bg = _check_background(background)
     stage = _stage(ch, wh)
     stage.set_view(camera or Camera(), bg)
@@ -667,7 +668,8 @@ def _text(text: str, width: int, height: int, size: float, rotate: bool = False)
         color="black",
     )
     fig.canvas.draw()
-    rgba = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(float) / 255.0
+    # fig.canvas is the FigureCanvasAgg made above; the stub types it as the base canvas.
+    rgba = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(float) / 255.0  # type: ignore[attr-defined]
     ink = 1.0 - rgba.mean(axis=2)
     ink.setflags(write=False)
     return ink
@@ -709,7 +711,7 @@ def _figure_frame(
     layout: _Layout,
     tiles: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
     names: list[str],
-    labels: tuple[str, str],
+    labels: tuple[str, ...],
     title: str | None,
 ) -> np.ndarray:
     canvas = np.full((layout.height, layout.width, 3), 255, dtype=np.uint8)
@@ -812,8 +814,9 @@ def figure1_sequence(
     The marker panel keeps one scale for the whole sequence.
     """
     chars, wh = _figure_inputs(characters, size)
-    wa = _weights(weights_a, clip=clip, frames=True)
-    wb = _weights(weights_b, clip=clip, frames=True)
+    # No None check here: None weights fail in len() below, as they always have.
+    wa = cast(np.ndarray, _weights(weights_a, clip=clip, frames=True))
+    wb = cast(np.ndarray, _weights(weights_b, clip=clip, frames=True))
     pts = np.asarray(xyz, dtype=float)
     if pts.ndim != 3 or pts.shape[2] != 3:
         raise ValueError(f"xyz must be (T, 53 or 55, 3), got {pts.shape}")
@@ -871,7 +874,7 @@ def write_mp4(
         pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
     ) as writer:  # fmt: skip
         for frame in arr:
-            writer.append_data(frame)
+            writer.append_data(frame)  # type: ignore[attr-defined]
     return out
 
 

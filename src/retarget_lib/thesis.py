@@ -7,6 +7,8 @@ the code measures, in columns marked "thesis".
 
 from __future__ import annotations
 
+from typing import Any
+
 FPS = 120
 """IEMOCAP's motion-capture frame rate (section 4)."""
 
@@ -189,7 +191,7 @@ TABLE_16: tuple[float, ...] = (
 )  # fmt: skip
 """Table 16: cost of folds 1-5 and total of the best setup found (section 5.3.9)."""
 
-BEST_SETUP = {
+BEST_SETUP: dict[str, Any] = {
     "scheme": "ceil",
     "direction": "blstm",
     "inputs": "regions",

@@ -43,6 +43,7 @@ import html
 import io
 import re
 from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, cast
 
 import ipywidgets as widgets
 import numpy as np
@@ -53,6 +54,10 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from .plotting import FaceArtists, View, _default_names
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+    from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 IEMOCAP_FPS = 120.0
 """Frame rate of IEMOCAP motion capture, used for time when none is given."""
@@ -311,7 +316,8 @@ def _animation_page(
     animation = FuncAnimation(
         fig, draw, frames=n_frames, interval=1000 / fps_display, blit=False, repeat=False
     )
-    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)
+    # matplotlib's stub says int, but any frame rate works (it sets the interval).
+    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)  # type: ignore[arg-type]
     del animation
     fig.clear()
     return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
@@ -373,14 +379,16 @@ def static_player(
     face.set_limits(xyz)
     face_ax.set_axis_off()  # no mm ticks in a player: cleaner, and ticks dominate drawing time
     if view == "3d":
-        face_ax.set_box_aspect((1, 1, 1), zoom=1.4)  # without its axes the cube can be larger
+        # without its axes the cube can be larger
+        cast("Axes3D", face_ax).set_box_aspect((1, 1, 1), zoom=1.4)
     heading = fig.suptitle("", fontsize=8)
 
     bars, numbers = [], []
     numeric = {k: v.dtype.kind in "biuf" for k, v in series.items()}
     if bar_ax is not None:
         keys = list(series)
-        table = np.column_stack([series[k].astype(float) for k in keys if numeric[k]] or [[]])
+        columns: list[npt.ArrayLike] = [series[k].astype(float) for k in keys if numeric[k]] or [[]]
+        table = np.column_stack(columns)
         finite = table[np.isfinite(table)]
         lo = min(0.0, float(finite.min())) if finite.size else 0.0
         hi = max(1.0, float(finite.max())) if finite.size else 1.0
@@ -388,7 +396,12 @@ def static_player(
         bars = list(bar_ax.barh(rows, np.zeros(len(keys)), color="#4c72b0", height=0.7))
         numbers = [
             bar_ax.text(
-                1.02, r, "", fontsize=6, va="center", transform=bar_ax.get_yaxis_transform()
+                1.02,
+                r,  # type: ignore[arg-type]  # a numpy integer; the stub asks for a float
+                "",
+                fontsize=6,
+                va="center",
+                transform=bar_ax.get_yaxis_transform(),
             )
             for r in rows
         ]

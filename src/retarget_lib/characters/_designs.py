@@ -30,8 +30,9 @@ def _lips(p: np.ndarray, f: Face) -> tuple[np.ndarray, np.ndarray]:
     up = (d >= -1e-6) & (side >= 0) & front
     lo = (d <= 1e-6) & (side <= 0) & front
     t = np.zeros(len(p))
-    t[up] = smoothstep(h_up[up] + 0.9, h_up[up] - 0.9, d[up])
-    t[lo] = np.maximum(t[lo], smoothstep(h_lo[lo] + 0.9, h_lo[lo] - 0.9, -d[lo]))
+    # smoothstep's edges broadcast: per-vertex edges here.
+    t[up] = smoothstep(h_up[up] + 0.9, h_up[up] - 0.9, d[up])  # type: ignore[arg-type]
+    t[lo] = np.maximum(t[lo], smoothstep(h_lo[lo] + 0.9, h_lo[lo] - 0.9, -d[lo]))  # type: ignore[arg-type]
     t *= np.abs(x) <= xc + 1e-6
     line = (np.abs(d) < 1.3) & (np.abs(x) <= xc + 1e-6) & front
     return t, line.astype(float) * smoothstep(1.3, 0.3, np.abs(d))

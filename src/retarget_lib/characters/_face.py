@@ -297,7 +297,8 @@ def _build_head(f: Face) -> None:
     grid = np.linspace(0.0, np.pi, 4001)
     zg = h.cz + h.rz * np.cos(grid)
     dens = 1.0 + 1.6 * smoothstep(-110.0, -75.0, zg) * smoothstep(125.0, 90.0, zg)
-    dens += 1.0 * gauss(0.0, zg, 0.0, m.z, 1.0, 14.0)
+    # gauss takes a scalar x here (it broadcasts against zg).
+    dens += 1.0 * gauss(0.0, zg, 0.0, m.z, 1.0, 14.0)  # type: ignore[arg-type]
     fixed = sorted([0.0, _theta_of(h, 0.0), _theta_of(h, m.z), np.pi])
     seg_w = [
         np.trapezoid(dens[(grid >= a) & (grid <= b)], grid[(grid >= a) & (grid <= b)])
@@ -426,6 +427,7 @@ def _lid_positions(
         r = e.radius * e.lid_lower_gap
     frac = np.linspace(0.0, 1.0, angles.shape[1])
     radius = r * (1.0 + swell * (1.0 - frac) ** 1.5)
+    assert f.eye_centre is not None  # set by _build_eyes
     pts = _sphere_band(np.zeros(3), 1.0, beta, angles) * radius[None, :, None] + f.eye_centre
     # Row-major by lid row so grid rows run away from the margin.
     return pts.transpose(1, 0, 2).reshape(-1, 3)
@@ -539,6 +541,7 @@ def _build_brows(f: Face) -> None:
     px = cx[None, :] + v[:, None] * thick[None, :] * nx[None, :]
     pz = cz[None, :] + v[:, None] * thick[None, :] * nz[None, :]
     bulge = b.lift * (0.45 + 0.55 * (1.0 - (2.0 * v) ** 2))
+    assert f.skin_depth is not None  # set by _build_head
     py = f.skin_depth(px.reshape(-1), pz.reshape(-1)).reshape(px.shape) - bulge[:, None]
     verts = np.stack([px, py, pz], axis=-1).reshape(-1, 3)
     faces = grid_faces(n_across, n_along)
@@ -567,6 +570,7 @@ def _build_mouth(f: Face) -> None:
     xc = f.seam_corner_x
     mz = m.z
     skin = f.skin_depth
+    assert skin is not None  # set by _build_head
 
     def inner(back: float, curve: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """Behind the skin at the same front-view point (the deepest of the lip rows)."""
@@ -596,7 +600,7 @@ def _build_mouth(f: Face) -> None:
     # Keep the sheet well inside the face where the jaw narrows towards the chin.
     h = f.design.head
     s_z = np.sqrt(np.clip(1.0 - ((v[:, 2] - h.cz) / h.rz) ** 2, 0.0, 1.0))
-    half = np.minimum(xc + 6.0, 0.72 * h.rx * f.width_scale(v[:, 2]) * s_z)
+    half: np.ndarray | float = np.minimum(xc + 6.0, 0.72 * h.rx * f.width_scale(v[:, 2]) * s_z)
     v[:, 0] = v[:, 0] / (xc + 6.0) * half
     v[:, 1] = interior_depth(v[:, 0], v[:, 2])
     tongue = smoothstep(mz - 2.0, mz - 12.0, v[:, 2])[:, None]
@@ -845,6 +849,7 @@ def marker_vertices(
     head = f.mesh.part("head")
     hv = verts[head]
     side = f.side
+    assert side is not None and f.eye_centre is not None  # set by _build_head, _build_eyes
     # Only skin the camera sees: in front of the head centre and not behind an eye.
     e = d.eye
     faces = np.concatenate(f.mesh.faces)
