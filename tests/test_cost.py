@@ -73,6 +73,26 @@ def test_cost_rejects_mismatched_or_missing_input():
         evaluate.cost_table({"total": w}, {"total": frames}, rig)
 
 
+def test_the_measures_of_weights_reject_a_forgotten_common_frames():
+    w = np.random.default_rng(0).random((6, 14))
+    unanswered = w.copy()
+    unanswered[[0, 5]] = np.nan  # the RNN's margins, not cut away
+    for measure in (
+        evaluate.jitter,
+        evaluate.plateau_length,
+        evaluate.jump_share,
+        evaluate.eye_asymmetry,
+    ):
+        with pytest.raises(ValueError, match=r"weights has NaN .* 2 frames \(first: 0\)"):
+            measure(unanswered)
+        assert np.isfinite(measure(w)).all()
+    with pytest.raises(ValueError, match=r"truth has NaN .* 2 frames"):
+        evaluate.weight_error(w, unanswered)
+    keep = evaluate.common_frames(w, unanswered)  # what the caller forgot: still takes NaN
+    assert keep.tolist() == [False, True, True, True, True, False]
+    assert np.isfinite(evaluate.jitter(unanswered[keep])).all()
+
+
 def test_plateaus_and_jumps_tell_steps_from_smooth_motion():
     t = np.linspace(0, 1, 120)
     smooth = np.tile(0.5 + 0.4 * np.sin(2 * np.pi * t)[:, None], (1, 14))

@@ -10,11 +10,10 @@ the per-frame, per-marker distances, :func:`cost` their sums by region, and
 :func:`cost_table` one row per expression plus the total row, the layout of
 the thesis's Tables 3 and 6.
 
-The cross-validation runner scores every fold with :func:`cost`, so this module
-is one of the sources its cache key covers
-(:data:`retarget_lib.experiments.RUNNER_SOURCES`); the other measures of
-:mod:`retarget_lib.evaluate` are not, and can change without invalidating
-cached runs. :mod:`retarget_lib.evaluate` re-exports everything here.
+The cross-validation runner scores every fold with :func:`cost`, so a change
+here that changes a cost must bump :data:`retarget_lib.experiments.RESULTS_VERSION`;
+the other measures of :mod:`retarget_lib.evaluate` do not touch a record.
+:mod:`retarget_lib.evaluate` re-exports everything here.
 """
 
 from __future__ import annotations
@@ -35,11 +34,25 @@ _REGION_ROWS = {
 }
 
 
-def check_weights(weights: np.ndarray, name: str = "weights") -> np.ndarray:
-    """``weights`` as a float64 ``(T, 14)`` array; a clear error naming ``name`` otherwise."""
+def check_weights(
+    weights: np.ndarray, name: str = "weights", *, finite: bool = False
+) -> np.ndarray:
+    """``weights`` as a float64 ``(T, 14)`` array; a clear error naming ``name`` otherwise.
+
+    With ``finite``, rows holding NaN (a method's "no answer") or infinities
+    are an error too, for the measures that would otherwise turn them into a
+    NaN result without a word.
+    """
     w = np.asarray(weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[1] != len(BLENDSHAPES):
         raise ValueError(f"{name} must have shape (T, {len(BLENDSHAPES)}), got {w.shape}")
+    if finite:
+        bad = np.flatnonzero(~np.isfinite(w).all(axis=1))
+        if len(bad):
+            raise ValueError(
+                f"{name} has NaN or infinite values in {len(bad)} frames (first: {bad[0]}); "
+                "keep the frames every method predicted (evaluate.common_frames) first"
+            )
     return w
 
 
@@ -51,7 +64,7 @@ def marker_distances(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> np.nd
         frames: ``(T, 53, 3)`` the captured (cleaned) face markers of the same frames.
         rig: the rig that turns weights back into marker positions.
     """
-    w = check_weights(weights)
+    w = check_weights(weights, finite=True)
     f = np.asarray(frames, dtype=np.float64)
     if f.shape != (len(w), len(FACE_MARKERS), 3):
         raise ValueError(
@@ -63,12 +76,6 @@ def marker_distances(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> np.nd
         raise ValueError(
             f"frames has missing or infinite coordinates in {len(bad)} frames (first: {bad[0]}); "
             "clean the motion capture before computing the cost"
-        )
-    bad = np.flatnonzero(~np.isfinite(w).all(axis=1))
-    if len(bad):
-        raise ValueError(
-            f"weights has NaN or infinite values in {len(bad)} frames (first: {bad[0]}); "
-            "keep the frames every method predicted (evaluate.common_frames) before the cost"
         )
     return np.linalg.norm(rig.reconstruct(w) - f, axis=2)
 

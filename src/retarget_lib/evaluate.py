@@ -72,7 +72,7 @@ _RIGHT_EYE = BLENDSHAPES.index("right_eye_closed")
 
 def jitter(weights: np.ndarray) -> np.ndarray:
     """``(14,)``: the mean absolute second difference of each blendshape weight over time."""
-    w = check_weights(weights)
+    w = check_weights(weights, finite=True)
     if len(w) < 3:
         raise ValueError(f"jitter needs at least 3 frames, got {len(w)}")
     return np.abs(np.diff(w, n=2, axis=0)).mean(axis=0)
@@ -80,13 +80,14 @@ def jitter(weights: np.ndarray) -> np.ndarray:
 
 def eye_asymmetry(weights: np.ndarray) -> np.ndarray:
     """``(T,)``: left minus right eye-closed weight (0 when both eyes move together)."""
-    w = check_weights(weights)
+    w = check_weights(weights, finite=True)
     return w[:, _LEFT_EYE] - w[:, _RIGHT_EYE]
 
 
 def weight_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """``(14,)``: the mean absolute difference between estimated and true weights, per blendshape."""
-    e, t = check_weights(estimate, "estimate"), check_weights(truth, "truth")
+    e = check_weights(estimate, "estimate", finite=True)
+    t = check_weights(truth, "truth", finite=True)
     if e.shape != t.shape:
         raise ValueError(
             f"estimate and truth must have the same shape, got {e.shape} and {t.shape}"
@@ -103,7 +104,7 @@ def plateau_length(weights: np.ndarray) -> np.ndarray:
     blendshape that stays at 0 for long stretches (as true weights do) has long
     runs too, so compare estimates of the same sequences, not them with the truth.
     """
-    w = check_weights(weights)
+    w = check_weights(weights, finite=True)
     if len(w) < 2:
         raise ValueError(f"plateau_length needs at least 2 frames, got {len(w)}")
     changes = (np.diff(w, axis=0) != 0).sum(axis=0)
@@ -112,7 +113,7 @@ def plateau_length(weights: np.ndarray) -> np.ndarray:
 
 def jump_share(weights: np.ndarray, threshold: float = 0.1) -> np.ndarray:
     """``(14,)``: the share of frame-to-frame steps larger than ``threshold`` (the other half)."""
-    w = check_weights(weights)
+    w = check_weights(weights, finite=True)
     if len(w) < 2:
         raise ValueError(f"jump_share needs at least 2 frames, got {len(w)}")
     return (np.abs(np.diff(w, axis=0)) > threshold).mean(axis=0)
