@@ -1,36 +1,40 @@
-"""Delete cached RNN results, models and compiled kernels that the current code can never use again.
+"""Delete what the local cache holds that the current code never reads and nobody used lately.
 
-    python scripts/prune_cache.py            # delete them, and say how much was freed
-    python scripts/prune_cache.py --dry-run  # only list them
+    python scripts/prune_cache.py                 # delete it, and say how much was freed
+    python scripts/prune_cache.py --dry-run       # only list it
+    python scripts/prune_cache.py --keep-days 0   # also what another checkout used recently
 
-The cache (``~/.cache/retarget_lib/experiments``, or ``RETARGET_CACHE``) keeps
-every result under a key that includes a fingerprint of the code, so each
-change to the runner's sources leaves the old results behind, unread. See
-``retarget_lib.experiments.prune_cache`` for what goes; run it from the
-checkout whose results you want to keep. Compiled LSTM kernels of other
-sources, flags, compilers or CPUs go too (``retarget_lib.rnn.kernel.prune``).
+The local cache (``~/.cache/retarget_lib``, or ``RETARGET_CACHE``) keeps what
+a store miss trained, the synthetic session, the cleaned corpus and the
+compiled LSTM kernels. An entry goes when this checkout's code would never
+read it (another results version, other data code, another generator, a
+kernel of another source or CPU) *and* it was not used for ``--keep-days``
+days, so a checkout of another commit that shares the cache keeps its
+files. See ``retarget_lib.experiments.prune_cache``. The results store in the
+repository (``results/``) is never touched.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from retarget_lib import experiments
-from retarget_lib.rnn import kernel
+from retarget_lib import experiments, store
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--dry-run", action="store_true", help="list, do not delete")
+    parser.add_argument(
+        "--keep-days", type=float, default=14.0, help="keep what was used this recently (14)"
+    )
     args = parser.parse_args()
+    sizes = experiments.prune_cache(keep_days=args.keep_days, dry_run=args.dry_run)
+    for path in sizes:
+        print(path.relative_to(store.cache_dir()))
     verb = "would free" if args.dry_run else "freed"
-    for folder, sizes in (
-        (experiments.cache_dir(), experiments.prune_cache(dry_run=args.dry_run)),
-        (kernel.kernel_dir(), kernel.prune(dry_run=args.dry_run)),
-    ):
-        for path in sizes:
-            print(path.name)
-        print(f"{len(sizes)} files in {folder}: {verb} {sum(sizes.values()) / 1e6:.1f} MB")
+    print(f"{len(sizes)} entries in {store.cache_dir()}: {verb} {sum(sizes.values()) / 1e6:.1f} MB")
 
 
 if __name__ == "__main__":

@@ -25,18 +25,29 @@ def test_the_kernel_is_built_and_runs_where_there_is_a_compiler(tmp_path):
 
 
 @needs_kernel
-def test_pruning_deletes_only_builds_this_source_and_cpu_never_load(tmp_path, monkeypatch):
-    monkeypatch.setenv(kernel.ENV_DIR, str(tmp_path))
-    current = kernel.build(kernel._compiler(), tmp_path)
-    stale = tmp_path / "lstm_cell-0123456789abcdef.so"  # an older source's, or another CPU's
+def test_pruning_deletes_only_old_builds_this_source_and_cpu_never_load(tmp_path, monkeypatch):
+    import os
+    import time
+
+    from retarget_lib import experiments
+
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    monkeypatch.delenv(kernel.ENV_DIR, raising=False)
+    current = kernel.build(kernel._compiler(), kernel.kernel_dir())
+    assert current.parent == tmp_path / "kernels" and kernel.current(current)
+    stale = current.parent / "lstm_cell-0123456789abcdef.so"  # an older source's, or another CPU's
     stale.write_bytes(b"old build")
-    other = tmp_path / "notes.txt"
-    other.write_text("not a kernel")
-    assert kernel.prune(dry_run=True) == {stale: 9}
+    recent = current.parent / "lstm_cell-fedcba9876543210.so"  # another checkout's, in use
+    recent.write_bytes(b"in use")
+    assert not kernel.current(stale) and not kernel.current(recent)
+    month_ago = time.time() - 30 * 86400
+    for path in (stale, current):
+        os.utime(path, (month_ago, month_ago))
+    assert experiments.prune_cache(dry_run=True) == {stale: 9}
     assert stale.exists()
-    assert kernel.prune() == {stale: 9}
-    assert not stale.exists() and current.exists() and other.exists()
-    assert kernel.prune() == {}
+    assert experiments.prune_cache() == {stale: 9}
+    assert not stale.exists() and current.exists() and recent.exists()
+    assert experiments.prune_cache() == {}
 
 
 def test_a_compiler_that_fails_is_named_with_its_message(tmp_path):

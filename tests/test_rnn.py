@@ -353,15 +353,23 @@ def test_save_and_load_round_trip_safely(tmp_path, direction):
     frames, weights = _sequence()
     cfg = RNNConfig(direction=direction, layers=2, blendshapes=("smile", "mouth_open"), **SMALL)
     rnn = RNNRetargeter(cfg).fit(frames, weights, np.arange(10, 1400), progress=False)
-    path = rnn.save(tmp_path / "rnn.pt")
-    payload = torch.load(path, weights_only=True)  # plain tensors and lists only
-    assert payload["config"]["direction"] == direction
+    path = rnn.save(tmp_path / "rnn.npz")
+    with np.load(path, allow_pickle=False) as z:  # arrays and one JSON text, nothing pickled
+        assert json.loads(str(z["meta"]))["config"]["direction"] == direction
+        arrays = {name: z[name] for name in z.files}
     back = RNNRetargeter.load(path)
     assert back.config == cfg
     np.testing.assert_array_equal(back.predict(frames[:300]), rnn.predict(frames[:300]))
-    (tmp_path / "junk.pt").write_bytes(b"not a model")
-    with pytest.raises(ValueError, match="not a saved RNN retargeter"):
-        RNNRetargeter.load(tmp_path / "junk.pt")
+    (tmp_path / "junk.npz").write_bytes(b"not a model")
+    with pytest.raises(ValueError, match=r"junk\.npz: not a saved RNN retargeter"):
+        RNNRetargeter.load(tmp_path / "junk.npz")
+    name = next(n for n in arrays if n.startswith("stack0."))
+    np.savez(tmp_path / "short.npz", **{k: v for k, v in arrays.items() if k != name})
+    with pytest.raises(ValueError, match=rf"short\.npz: array {name} is missing"):
+        RNNRetargeter.load(tmp_path / "short.npz")
+    np.savez(tmp_path / "wrong.npz", **{**arrays, name: arrays[name][..., :1]})
+    with pytest.raises(ValueError, match=r"wrong\.npz: stack 0 does not fit its configuration"):
+        RNNRetargeter.load(tmp_path / "wrong.npz")
 
 
 def test_bad_configurations_and_input_are_named():
@@ -410,7 +418,7 @@ def test_postprocessing_leaves_constant_and_nan_rows_alone():
 
 def _run_data():
     from retarget_lib import protocol
-    from retarget_lib.experiments import RunData
+    from retarget_lib.corpus import RunData
     from retarget_lib.markers import EXPRESSIONS
     from retarget_lib.rig import Rig
 
@@ -425,11 +433,13 @@ def _run_data():
 
 def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
     from retarget_lib import experiments
+    from retarget_lib.store import StoreMissWarning
 
     monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
     run = _run_data()
     cfg = experiments.thesis_config(blendshapes=("smile",), hidden=200)
-    first = experiments.cross_validate(cfg, run_data=run, profile_name="book")
+    with pytest.warns(StoreMissWarning, match="not in the results store: cross-validation of"):
+        first = experiments.cross_validate(cfg, run_data=run, profile_name="book")
     assert first.config.hidden == 16 and first.config.first_iterations == 300
     assert len(first.folds) == 5 and not first.cached
     assert first.total == pytest.approx(sum(f["total"] for f in first.folds))
@@ -444,7 +454,7 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
         run_data=run, profile_name="book",
     )  # fmt: skip
     assert not other.cached
-    assert len(list(tmp_path.glob("*.json"))) == 2
+    assert len(list((tmp_path / "records").glob("*.json"))) == 2
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         experiments.profile("huge")
     with pytest.raises(ValueError, match="window=9 frames is too short for 6 time steps"):
@@ -499,16 +509,52 @@ def test_untrained_blendshapes_take_their_solved_weights_in_the_cost(monkeypatch
         assert fold == pytest.approx(cost)
 
 
-def test_the_cache_key_covers_every_runner_source():
-    from pathlib import Path
-
+def test_a_record_key_holds_what_determines_the_result_and_no_source(tmp_path, monkeypatch):
     from retarget_lib import experiments
 
-    root = Path(experiments.__file__).parent
-    assert all((root / name).exists() for name in experiments.RUNNER_SOURCES)
-    assert "rnn" in experiments.RUNNER_SOURCES  # the models themselves
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    run = _run_data()
+    cfg = experiments.thesis_config(blendshapes=("smile",), hidden=100, first_iterations=300)
+    experiments.cross_validate(cfg, run_data=run, profile_name="book")
+    (record,) = (tmp_path / "records").glob("*.json")
+    key = json.loads(record.read_text())["key"]
+    assert sorted(key) == ["config", "data", "kind", "profile", "results_version", "seed", "stratified", "window"]  # fmt: skip
+    assert key["data"] == run.fingerprint and key["results_version"] == experiments.RESULTS_VERSION
+    assert experiments.cross_validate(cfg, run_data=run, profile_name="book").cached
+    monkeypatch.setattr(experiments, "RESULTS_VERSION", experiments.RESULTS_VERSION + 1)
+    assert not experiments.cross_validate(cfg, run_data=run, profile_name="book").cached
     assert experiments.profile("paper").ablation_blendshapes == BLENDSHAPES
     assert set(experiments.profile("book").ablation_blendshapes) < set(BLENDSHAPES)
+
+
+def test_a_bad_record_is_named_and_trained_again(tmp_path, monkeypatch):
+    from retarget_lib import experiments
+
+    monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
+    run = _run_data()
+    cfg = experiments.thesis_config(blendshapes=("smile",), hidden=100, first_iterations=300)
+    first = experiments.cross_validate(cfg, run_data=run, profile_name="book")
+    (path,) = (tmp_path / "records").glob("*.json")
+    good = json.loads(path.read_text())
+    broken = {
+        "cut short": path.read_text()[:200],
+        "unknown schema": json.dumps({**good, "schema": 99}),
+        "a field missing": json.dumps({**good, "result": {k: v for k, v in good["result"].items() if k != "folds"}}),
+        "a NaN cost": json.dumps({**good, "result": {**good["result"], "folds": [{**good["result"]["folds"][0], "total": float("nan")}] * 5}}),
+    }  # fmt: skip
+    named = {
+        "cut short": "not JSON",
+        "unknown schema": "field 'schema' is 99",
+        "a field missing": "field 'result.folds' is missing",
+        "a NaN cost": "field 'result.folds' entry 0 is not finite",
+    }
+    for what, text in broken.items():
+        path.write_text(text)
+        with pytest.warns(RuntimeWarning, match=named[what]) as caught:
+            again = experiments.cross_validate(cfg, run_data=run, profile_name="book")
+        assert str(path) in str(caught[0].message), what
+        assert not again.cached and again.folds == first.folds, what  # retrained, not shown
+        assert experiments.cross_validate(cfg, run_data=run, profile_name="book").cached
 
 
 def test_the_paper_profile_draws_its_windows_from_the_book_session():
@@ -572,7 +618,7 @@ def test_parameter_count_matches_a_stacked_model():
 
 
 def test_final_retargeter_trains_on_every_window_and_is_cached(tmp_path, monkeypatch):
-    from retarget_lib import experiments
+    from retarget_lib import experiments, protocol
 
     monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
     run = _run_data()
@@ -581,81 +627,109 @@ def test_final_retargeter_trains_on_every_window_and_is_cached(tmp_path, monkeyp
     assert not first.cached and first.windows == 1000 and first.train_s > 0
     assert first.retargeter.config == experiments.profile("book").scale(cfg)
     again = experiments.final_retargeter(cfg, run_data=run, profile_name="book")
-    assert again.cached and again.train_s == first.train_s
-    frames = run.corpus.frames[:300]
+    assert again.cached and again.train_s == first.train_s and again.test_cost == first.test_cost
+    assert first.test_cost == pytest.approx(experiments.test_cost(first.outputs, run))
+    assert again.models == first.models and again.untrained == first.untrained
+    frames = run.corpus.frames[:300]  # not a test sequence: the network itself, from the cache
     np.testing.assert_array_equal(
         again.retargeter.predict(frames), first.retargeter.predict(frames)
     )
-    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".json", ".pt"]  # no partial files left
+    tests = protocol.split(run.corpus, seed=0).tests
+    happy = run.corpus.frames[tests["happy"].index]
+    np.testing.assert_array_equal(again.predict(happy), first.retargeter.predict(happy))
+    np.testing.assert_array_equal(again.outputs["happy"], first.outputs["happy"])
+    probs = again.first_stage_probabilities("happy", 240, "smile")
+    direct = first.retargeter.first_stage_probabilities(happy, np.array([240]), "smile")
+    # computed with the other probe frames in one batch: equal up to float32 rounding
+    np.testing.assert_allclose(probs["backward"], direct["backward"][0], rtol=1e-5, atol=1e-7)
+    with pytest.raises(ValueError, match="every 120th frame only"):
+        again.first_stage_probabilities("happy", 250, "smile")
+    files = sorted(
+        p.relative_to(tmp_path).as_posix()
+        for p in tmp_path.rglob("*")
+        if p.is_file() and p.parts[-2] != "kernels"  # the compiled LSTM steps live here too
+    )
+    assert [f.split("/")[0] for f in files] == ["arrays", "networks", "records"]  # nothing partial
+    (tmp_path / "networks" / files[1].split("/")[1]).unlink()  # the weights gone: trained again
+    from retarget_lib.store import StoreMissWarning
+
+    third = experiments.final_retargeter(cfg, run_data=run, profile_name="book")
+    assert third.cached  # the record needs no weights
+    with pytest.warns(StoreMissWarning, match="the weights of the network"):
+        third.retargeter  # noqa: B018
     with pytest.raises(ValueError, match="final_retargeter: window=5 frames is too short"):
         experiments.final_retargeter(replace(cfg, steps=6), run_data=run, window=5, scale=False)
 
 
-def test_prune_cache_keeps_only_what_this_code_can_read(tmp_path, monkeypatch):
-    import os
+def test_prune_cache_deletes_what_no_code_reads_once_unused(tmp_path, monkeypatch):
     import time
 
-    from retarget_lib import experiments
+    from retarget_lib import experiments, store
 
     monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
     run = _run_data()
     cfg = experiments.thesis_config(blendshapes=("smile",), hidden=100, first_iterations=300)
     experiments.cross_validate(cfg, run_data=run, profile_name="book")
     experiments.final_retargeter(cfg, run_data=run, profile_name="book")
-    current = sorted(p.name for p in tmp_path.iterdir())
-    assert len(current) == 3  # a result, and a final model's record and weights
-    (tmp_path / "old.json").write_text(json.dumps({"code": "another version", "folds": []}))
-    (tmp_path / "older.json").write_text(json.dumps({"folds": []}))  # before records noted it
-    (tmp_path / "broken.json").write_text("{")
-    (tmp_path / "old.pt").write_bytes(b"weights of old.json")
-    (tmp_path / "orphan.pt").write_bytes(b"no record, an hour old")
-    (tmp_path / "young.pt").write_bytes(b"no record yet: may be mid-write")
-    (tmp_path / "left.json.tmp").write_text("interrupted")
-    (tmp_path / "writing.json.tmp").write_text("being written")
-    (tmp_path / "corpus-olddatacode-0123.npz").write_bytes(b"a corpus other code stored")
-    kept = f"corpus-{experiments._fingerprint(experiments.DATA_SOURCES)}-0123.npz"
-    (tmp_path / kept).write_bytes(b"this code's corpus")
-    current.append(kept)
-    hour_ago = time.time() - 2 * 3600
-    for name in ("orphan.pt", "left.json.tmp"):
-        os.utime(tmp_path / name, (hour_ago, hour_ago))
-    stale = ["broken.json", "corpus-olddatacode-0123.npz", "left.json.tmp", "old.json", "old.pt", "older.json", "orphan.pt"]  # fmt: skip
+    mine = set((tmp_path / "records").glob("*.json"))  # a result and a network of this version
+    monkeypatch.setattr(experiments, "RESULTS_VERSION", experiments.RESULTS_VERSION + 1)
+    experiments.cross_validate(cfg, run_data=run, profile_name="book")  # a newer checkout's
+    (newer,) = set((tmp_path / "records").glob("*.json")) - mine
+    monkeypatch.setattr(experiments, "RESULTS_VERSION", experiments.RESULTS_VERSION - 1)
+    records, networks = tmp_path / "records", tmp_path / "networks"
+    (records / "broken.json").write_text("{")
+    (records / ".x.json.tmp").write_text("interrupted")
+    (records / ".y.json.tmp").write_text("being written")
+    (tmp_path / "corpus").mkdir()
+    (tmp_path / "corpus" / "corpus-v0-olddatacode-0123.npz").write_bytes(b"other data code")
+    month_ago, hour_ago = time.time() - 30 * 86400, time.time() - 2 * 3600
+    every = [p for p in tmp_path.rglob("*") if p.is_file()]
+    os.utime(records / ".x.json.tmp", (hour_ago, hour_ago))
+    assert experiments.prune_cache() == {records / "broken.json": 1, records / ".x.json.tmp": 11}
+    for path in every:  # nothing used for a month
+        if path.exists():
+            os.utime(path, (month_ago, month_ago))
+    assert len(mine) == 2 and all(experiments._current_record(p) for p in mine)
+    assert not experiments._current_record(newer)
     listed = experiments.prune_cache(dry_run=True)
-    assert sorted(p.name for p in listed) == stale and len(list(tmp_path.iterdir())) == 13
-    assert listed[tmp_path / "old.pt"] == len(b"weights of old.json")
-    assert sorted(p.name for p in experiments.prune_cache()) == stale
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        [*current, "young.pt", "writing.json.tmp"]
-    )
+    expected = {
+        newer,
+        records / ".y.json.tmp",
+        tmp_path / "corpus" / "corpus-v0-olddatacode-0123.npz",
+    }
+    assert set(listed) == expected and all(p.exists() for p in expected)
+    assert set(experiments.prune_cache()) == expected
+    assert {p for p in records.glob("*.json")} == mine and len(list(networks.iterdir())) == 1
     assert experiments.cross_validate(cfg, run_data=run, profile_name="book").cached
     assert experiments.final_retargeter(cfg, run_data=run, profile_name="book").cached
+    assert store.prune({"records": lambda p: True}, keep_days=0) == {}
     monkeypatch.setenv("RETARGET_CACHE", str(tmp_path / "none yet"))
     assert experiments.prune_cache() == {}
 
 
 def test_the_book_corpus_is_stored_and_rebuilt_when_its_files_change(tmp_path, monkeypatch):
-    from retarget_lib import experiments
+    from retarget_lib import corpus, store
 
     run = _run_data()
     path = tmp_path / "corpus.npz"
-    assert experiments._read_run_data(path) is None  # none yet
-    experiments._write_run_data(path, run)
-    back = experiments._read_run_data(path)
+    assert corpus.read(path) is None  # none yet
+    corpus.write(path, run)
+    back = corpus.read(path)
     assert back.fingerprint == run.fingerprint and back.corpus.names == run.corpus.names
     for name in ("frames", "weights", "labels", "dialog"):
         a, b = getattr(run.corpus, name), getattr(back.corpus, name)
         assert a.dtype == b.dtype and np.array_equal(a, b)
     assert np.array_equal(back.rig.deltas, run.rig.deltas) and back.corpus.fps == run.corpus.fps
     path.write_bytes(path.read_bytes()[:1000])  # a zip cut short
-    assert experiments._read_run_data(path) is None
+    assert corpus.read(path) is None
     path.write_bytes(b"not an npz")
-    assert experiments._read_run_data(path) is None  # unreadable: built again
+    assert corpus.read(path) is None  # unreadable: built again
     session = tmp_path / "session"
     (session / "Session1").mkdir(parents=True)
     take = session / "Session1" / "take.txt"
     take.write_text("1 2 3")
-    before = experiments._files_key(session)
-    assert experiments._files_key(session) == before
+    before = store.files_key(session)
+    assert store.files_key(session) == before
     take.write_text("1 2 4")
     os.utime(take, ns=(1, 1))  # same size, other time: a new key
-    assert experiments._files_key(session) != before
+    assert store.files_key(session) != before

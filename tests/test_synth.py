@@ -353,17 +353,19 @@ def test_default_session_is_cached_atomically(tmp_path, monkeypatch):
     monkeypatch.setattr(synth, "generate_session", broken)
     with pytest.raises(KeyboardInterrupt):
         synth.default_session()
-    assert list(tmp_path.iterdir()) == []  # no half session left behind
+    folder = tmp_path / "synth"
+    assert list(folder.iterdir()) == []  # no half session left behind
     monkeypatch.setattr(synth, "generate_session", tiny)
-    (tmp_path / f"synth-v0-0123456789-seed{synth.DEFAULT_SEED}").mkdir()  # an older generator's
-    (tmp_path / "synth-v0-0123456789-seed7").mkdir()  # another seed: kept
+    (folder / f"synth-v0-0123456789-seed{synth.DEFAULT_SEED}").mkdir()  # another checkout's
     root = synth.default_session()
-    assert root.parent == tmp_path and f"v{synth.SYNTH_FORMAT_VERSION}" in root.name
+    assert root.parent == folder and root.name == synth.session_name()
+    assert f"v{synth.SYNTH_FORMAT_VERSION}" in root.name
     assert synth.generator_fingerprint() in root.name
     assert root.name.endswith(f"seed{synth.DEFAULT_SEED}")
     assert synth.default_session() == root and calls == [synth.DEFAULT_SEED]
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        [root.name, "synth-v0-0123456789-seed7"]
+    # another generator's session is left for the checkout that uses it (pruned when unused)
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        [root.name, f"synth-v0-0123456789-seed{synth.DEFAULT_SEED}"]
     )
     assert (root / "Session1" / "dialog" / "MOCAP_rotated" / "Ses01F_impro01.txt").is_file()
 
@@ -403,13 +405,14 @@ def test_load_calibration_returns_each_pose(tmp_path):
     assert err.max() < 0.1
 
 
-def test_generator_fingerprint_follows_the_code(monkeypatch, tmp_path):
+def test_generator_fingerprint_covers_the_generator_and_all_it_imports():
+    from retarget_lib import store
+
     before = synth.generator_fingerprint()
     assert before == synth.generator_fingerprint() and len(before) == 10
-    changed = tmp_path / "synth.py"
-    changed.write_bytes(Path(synth.__file__).read_bytes() + b"\n# changed\n")
-    monkeypatch.setattr(synth, "__file__", str(changed))
-    assert synth.generator_fingerprint() != before
+    assert before == store.source_fingerprint("synth")[:10]
+    covered = store.module_closure("synth")
+    assert {"synth", "iemocap", "markers"} <= set(covered)  # the file writer and the layout
 
 
 def test_true_weights_line_up_with_the_sessions_frames(session, tmp_path):

@@ -1,160 +1,98 @@
-"""Profiles, the cross-validation runner of section 5.3, and its on-disk cache.
-
-**Profiles.** Chapters describe every experiment at the thesis's own sizes
-(:func:`thesis_config`) and run it at the sizes of a profile, chosen with the
-environment variable ``RETARGET_PROFILE``:
-
-* ``book`` (the default) scales hidden units, iterations, batch sizes and the
-  number of training windows down so that an ablation chapter executes in
-  about two minutes on a 2-core CPU;
-* ``paper`` runs the thesis's sizes unchanged (20 000 windows per expression,
-  400 to 800 hidden units, 10 000 to 100 000 iterations): hours to days on a
-  CPU, meant for a GPU (``device="cuda"``). An expression with fewer
-  distinct windows in its pool gives all it has, with a warning
-  (:attr:`Profile.windows_at_most`).
-
-The ablations of sections 5.3.4 to 5.3.8 run grids of up to 20 BLSTM
-configurations; in the ``book`` profile they train four of the 14
-blendshapes (:data:`ABLATION_SUBSET`, one per kind of input) and score the
-others at their solved weights. Each trained model is the same as in a run
-of all 14 (its seed depends on its own blendshape only), so this measures
-the same networks at about a third of the cost.
+"""The cross-validation runner of section 5.3 and the final model, reading the results store first.
 
 **The runner.** :func:`cross_validate` takes an :class:`~retarget_lib.rnn.RNNConfig`
 and returns the cost of each of five folds and their total, the layout of
 Tables 7 to 16. The data are fixed by the protocol (:mod:`retarget_lib.protocol`):
-the book's session, its test sequences held out (seed 0), and from the
-training pool ``windows_per_expression`` windows of each expression, split
-into five random folds. Each fold's models are trained on the other four;
-the fold's cost is the thesis's cost (:func:`retarget_lib.cost.cost`) of
-the predicted weights of its windows' middle frames. All five folds train
-together in one stack. :func:`cross_validate_many` runs a grid of
-configurations and trains a model that several of them hold only once (an
-LSTM's models are the backward models of the BLSTM with the same settings;
-runs that differ only in the first stage hold the same second-stage
-models); each result is the one :func:`cross_validate` gives alone.
+the book's session (:func:`~retarget_lib.corpus.book_data`), its test
+sequences held out (seed 0), and from the training pool
+``windows_per_expression`` windows of each expression of the profile
+(:mod:`retarget_lib.profiles`), split into five random folds. Each fold's
+models are trained on the other four; the fold's cost is the thesis's cost
+(:func:`retarget_lib.cost.cost`) of the predicted weights of its windows'
+middle frames. All five folds train together in one stack.
+:func:`cross_validate_many` runs a grid of configurations and trains a
+model that several of them hold only once (an LSTM's models are the
+backward models of the BLSTM with the same settings; runs that differ only
+in the first stage hold the same second-stage models); each result is the
+one :func:`cross_validate` gives alone.
 
 **The final model.** :func:`final_retargeter` trains one retargeter on all
 of those windows, no fold held out, as the thesis trained its best setup
-before testing it on the held-out sequences; it is cached like a result.
+before testing it on the held-out sequences.
 
-**The cache.** A result is stored as JSON under a key made of the
-configuration, the profile's sizes, the seeds, a fingerprint of the data
-(the cleaned frames, the targets and the labels) and a fingerprint of the
-source code the result depends on (:data:`RUNNER_SOURCES`) and which LSTM kernel ran
-(:func:`retarget_lib.rnn.kernel.name`), in ``RETARGET_CACHE`` (default
-``~/.cache/retarget_lib/experiments``). Chapters that run the same
-configuration share the result; a change of configuration, data or code
-gives a new key, so a stale result is never read. Each record also notes
-the code fingerprint it was computed with, so that :func:`prune_cache`
-(``python scripts/prune_cache.py``) can delete what the current code will
-never read again.
+**Results are records.** Each result is a record of :mod:`retarget_lib.store`
+under a key of what determines it: the configuration at the profile's
+sizes, the profile, the seeds and folds, the window, the data's fingerprint
+and :data:`RESULTS_VERSION`. The results store in the repository is read
+first, then the local cache; only a miss trains, says so in the output
+(:class:`~retarget_lib.store.StoreMissWarning`) and writes the record.
+Source text is not part of the key: **a change to the code that changes
+any result (training, prediction, scoring, the protocol, cleaning or
+solving the session) must bump** :data:`RESULTS_VERSION` and re-record the
+store (``bash scripts/execute.sh --record``); CI's retrain check
+(``scripts/retrain.py``) catches a forgotten bump. Which LSTM kernel ran,
+and on which machine, is provenance, not key: the results are the same up
+to float32 rounding (``scripts/retrain.sh`` measures how far).
+
+Before training, the runner lets glibc keep freed memory for reuse
+(:func:`retarget_lib.rnn.batched.keep_freed_memory`, a process-wide switch
+that the library's own training functions leave alone).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import tempfile
 import time
-import zipfile
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
-from dataclasses import asdict, dataclass, replace
-from functools import cache
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from functools import cached_property
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
-from . import cost, data, protocol
-from .markers import BLENDSHAPES, input_features
-from .rig import Rig
-from .rnn import RNNConfig, RNNRetargeter, fit_shared, kernel
-from .rnn.batched import window_flops
+from . import corpus, cost, protocol, store, synth
+from .corpus import RunData, book_data
+from .markers import BLENDSHAPES
+from .profiles import (
+    ABLATION_SUBSET,
+    ENV_PROFILE,
+    PROFILES,
+    Profile,
+    profile,
+    thesis_config,
+    training_flops,
+    window_steps,
+)
+from .rnn import RNNConfig, RNNRetargeter, fit_shared
+from .rnn.batched import keep_freed_memory
 from .rnn.quantise import to_integers
 
-ENV_PROFILE = "RETARGET_PROFILE"
-ENV_CACHE = "RETARGET_CACHE"
+__all__ = [
+    "ABLATION_SUBSET",
+    "ENV_PROFILE",
+    "FOLDS",
+    "PROFILES",
+    "RESULTS_VERSION",
+    "CVResult",
+    "FinalModel",
+    "Profile",
+    "RunData",
+    "book_data",
+    "cross_validate",
+    "cross_validate_many",
+    "final_retargeter",
+    "profile",
+    "prune_cache",
+    "thesis_config",
+    "training_flops",
+    "window_steps",
+]
+
 FOLDS = 5
-_RESULT_FORMAT = 1
+RESULTS_VERSION = 1
+"""The version of everything between the session's files and a result. Bump it
+with any change that changes a result, and re-record the store."""
 K = TypeVar("K")
-
-
-@dataclass(frozen=True)
-class Profile:
-    """How far a profile scales the thesis's sizes down (1 everywhere for ``paper``).
-
-    Attributes:
-        name: ``"book"`` or ``"paper"``.
-        windows_per_expression: RNN training windows per expression (20 000 in the thesis).
-        hidden: factor on hidden units.
-        first_iterations, second_iterations: factors on each stage's iterations.
-        batch: factor on both batch sizes.
-        ablation_blendshapes: the blendshapes that the ablations of sections
-            5.3.4 to 5.3.8 train (their grids are too large to train all 14
-            in a chapter's time budget; ``paper`` trains all of them).
-        windows_at_most: take every window of an expression whose pool
-            holds fewer than ``windows_per_expression`` (with a warning that
-            names it) instead of stopping with an error. ``paper`` needs it
-            on the synthetic session, which is shorter than the thesis's
-            IEMOCAP session: its pools of 11-frame angry and neutral
-            windows hold 19 479 and 19 707, not 20 000.
-    """
-
-    name: str
-    windows_per_expression: int
-    hidden: float
-    first_iterations: float
-    second_iterations: float
-    batch: float
-    ablation_blendshapes: tuple[str, ...] = BLENDSHAPES
-    windows_at_most: bool = False
-
-    def scale(self, config: RNNConfig) -> RNNConfig:
-        """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
-
-        def times(value: int, factor: float) -> int:
-            return max(1, round(value * factor))
-
-        return replace(
-            config,
-            hidden=times(config.hidden, self.hidden),
-            first_iterations=times(config.first_iterations, self.first_iterations),
-            second_iterations=times(config.second_iterations, self.second_iterations),
-            first_batch=times(config.first_batch, self.batch),
-            second_batch=times(config.second_batch, self.batch),
-        )
-
-
-ABLATION_SUBSET = ("smile", "mouth_open", "left_eye_closed", "left_brow_up")
-"""Four blendshapes, one for each kind of input of Table 2: a whole-face
-expression (all 53 markers), the mouth, the eyes and the brows."""
-
-PROFILES: dict[str, Profile] = {
-    "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5,
-                    ablation_blendshapes=ABLATION_SUBSET),
-    "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0,
-                     windows_at_most=True),
-}  # fmt: skip
-"""The two profiles. ``book``: 400 hidden units become 32, 10 000 iterations 300, batch 200 100."""
-
-
-def profile(name: str | None = None) -> Profile:
-    """The profile called ``name``, or the one ``RETARGET_PROFILE`` names (default ``book``)."""
-    chosen = name or os.environ.get(ENV_PROFILE) or "book"
-    if chosen not in PROFILES:
-        raise ValueError(
-            f"unknown profile {chosen!r} (from {ENV_PROFILE} or the argument); "
-            f"expected one of {sorted(PROFILES)}"
-        )
-    return PROFILES[chosen]
-
-
-def thesis_config(**changes: object) -> RNNConfig:
-    """Section 5.3.1's setup at the thesis's sizes (ceil, LSTM, 2 time steps, 400 units ...), changed."""
-    return replace(RNNConfig(), **changes)
 
 
 @dataclass(frozen=True)
@@ -181,7 +119,7 @@ class CVResult:
         first_loss: the first stage's training loss (mean over its models) every
             ``loss_every`` iterations, for judging whether training had converged.
         loss_every: iterations between the entries of ``first_loss``.
-        cached: whether this result was read from the cache.
+        cached: whether this result was read from the results store or the cache.
     """
 
     config: RNNConfig
@@ -212,198 +150,33 @@ class CVResult:
         return [*self.fold_totals.tolist(), self.total]
 
 
-@dataclass(frozen=True, eq=False)
-class RunData:
-    """What the runner trains and scores on: a corpus, its rig, and a fingerprint of both."""
-
-    corpus: protocol.Corpus
-    rig: Rig
-    fingerprint: str
-
-    @classmethod
-    def of(cls, corpus: protocol.Corpus, rig: Rig) -> RunData:
-        """Wrap a corpus and rig, fingerprinting the frames, targets, labels, dialogs and rig."""
-        digest = hashlib.sha256()
-        for arr in (
-            corpus.frames,
-            corpus.weights,
-            corpus.labels.astype("U10"),
-            corpus.dialog,
-            rig.neutral,
-            rig.deltas,
-        ):
-            digest.update(np.ascontiguousarray(arr).tobytes())
-        return cls(corpus, rig, digest.hexdigest()[:16])
-
-
-DATA_SOURCES = ("data.py", "iemocap.py", "clean.py", "solve.py", "rig.py", "protocol.py", "markers.py", "synth.py", "experiments.py")  # fmt: skip
-"""The sources that read, clean and solve the book's session: the key of its stored corpus."""
-
-
-@cache
-def book_data() -> RunData:
-    """The book's session (``retarget_lib.data``), cleaned and solved: once per process, kept on disk.
-
-    Reading, cleaning and solving the session takes about 9 s here, which
-    every chapter would pay again; the result is stored in the cache folder
-    as ``corpus-<code>-<files>.npz``, under a fingerprint of
-    :data:`DATA_SOURCES` and one of the session's files (their names, sizes
-    and modification times), so that editing either builds it anew.
-    """
-    root = data.session_root()
-    path = cache_dir() / f"corpus-{_fingerprint(DATA_SOURCES)}-{_files_key(root)}.npz"
-    stored = _read_run_data(path)
-    if stored is not None:
-        return stored
-    session = data.book_session()
-    rig = data.book_rig(session)
-    run = RunData.of(protocol.Corpus.from_session(session, rig), rig)
-    _write_run_data(path, run)
-    return run
-
-
-def _files_key(root: Path) -> str:
-    """A hash of the names, sizes and modification times of every file under ``root``."""
-    digest = hashlib.sha256(str(root.resolve()).encode())
-    for path in sorted(p for p in root.rglob("*") if p.is_file()):
-        stat = path.stat()
-        digest.update(
-            f"{path.relative_to(root).as_posix()}:{stat.st_size}:{stat.st_mtime_ns}".encode()
-        )
-    return digest.hexdigest()[:16]
-
-
-def _write_run_data(path: Path, run: RunData) -> None:
-    """Store ``run`` as an ``.npz``."""
-    c = run.corpus
-    with _written_atomically(path) as tmp, tmp.open("wb") as f:
-        np.savez(
-            f, frames=c.frames, weights=c.weights, labels=c.labels.astype(str), dialog=c.dialog,
-            names=np.array(c.names, dtype=str), fps=c.fps, neutral=run.rig.neutral,
-            deltas=run.rig.deltas, rig_names=np.array(run.rig.names, dtype=str),
-            fingerprint=run.fingerprint,
-        )  # fmt: skip
-
-
-def _read_run_data(path: Path) -> RunData | None:
-    """The :class:`RunData` stored at ``path``; None when there is none or it cannot be read."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            corpus = protocol.Corpus(
-                frames=z["frames"], weights=z["weights"], labels=z["labels"],
-                dialog=z["dialog"], names=tuple(z["names"].tolist()), fps=float(z["fps"]),
-            )  # fmt: skip
-            rig = Rig(z["neutral"], z["deltas"], tuple(z["rig_names"].tolist()))
-            return RunData(corpus, rig, str(z["fingerprint"]))
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):  # none, or unreadable
-        return None
-
-
-RUNNER_SOURCES = ("experiments.py", "protocol.py", "cost.py", "rig.py", "markers.py", "rnn")
-"""The sources a result depends on once its data are fixed (the data have their own fingerprint):
-Python and C files. Whether the LSTM steps ran compiled or as torch operations
-(:func:`retarget_lib.rnn.kernel.name`), which rounds differently, is part of the key too.
-
-Reading, cleaning and solving the session are covered by the data
-fingerprint (:class:`RunData`); the book's tables, plots, renderer and the
-RBFN do not touch an RNN result, so editing them keeps the cache.
-"""
-
-
-@cache
-def code_fingerprint() -> str:
-    """A hash of :data:`RUNNER_SOURCES`: a change to any of them gives new cache keys."""
-    return _fingerprint(RUNNER_SOURCES)
-
-
-@cache
-def _fingerprint(names: tuple[str, ...]) -> str:
-    """A hash of the package's sources ``names`` (files, or folders of Python and C files)."""
-    digest = hashlib.sha256()
-    root = Path(__file__).parent
-    for name in names:
-        source = root / name
-        files = (
-            [p for p in source.rglob("*") if p.suffix in (".py", ".c")]
-            if source.is_dir()
-            else [source]
-        )
-        for path in sorted(files):
-            digest.update(path.relative_to(root).as_posix().encode())
-            digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
-def training_flops(config: RNNConfig) -> float:
-    """Floating-point operations to train one retargeter of ``config`` (forward and backward).
-
-    Counts the LSTM's matrix products (3 times the forward products, for the
-    backward pass) of every first-stage model and of ten second-stage models
-    per blendshape and side (the thesis's count for the split schemes). With
-    the thesis's best setup this gives about 4e16, the figure quoted for its
-    19 h 38 min of training.
-    """
-    h = config.hidden
-    sides = len(config.sides)
-    bidirectional = config.direction == "bidirectional"
-
-    def stage(iterations: int, batch: int) -> float:
-        total = 0.0
-        for b in config.blendshapes:
-            d = len(input_features(b, config.inputs))
-            window = window_flops(d, h, config.layers, config.steps, bidirectional=bidirectional)
-            total += 3 * window * batch * iterations * sides
-        return total
-
-    first = stage(config.first_iterations, config.first_batch)
-    second = (
-        0.0
-        if config.scheme == "basic"
-        else 10 * stage(config.second_iterations, config.second_batch)
-    )
-    return first + second
-
-
-def window_steps(config: RNNConfig) -> int:
-    """Frames per training window: 11 as in the thesis, longer when the time steps need it."""
-    return max(11, 2 * config.steps - 1)
-
-
-def cache_dir() -> Path:
-    """Where results are kept (``RETARGET_CACHE`` or ``~/.cache/retarget_lib/experiments``)."""
-    given = os.environ.get(ENV_CACHE)
-    return (
-        Path(given).expanduser()
-        if given
-        else Path.home() / ".cache" / "retarget_lib" / "experiments"
-    )
-
-
-def _key(
+def result_key(
+    kind: str,
     config: RNNConfig,
     prof: Profile,
     seed: int,
     stratified: bool,
     window: int,
     fingerprint: str,
-    kind: str = "cross-validation",
-) -> str:
-    blob = json.dumps(
-        {
-            "format": _RESULT_FORMAT,
-            "kind": kind,
-            "config": asdict(config),
-            "profile": asdict(prof),
-            "seed": seed,
-            "stratified": stratified,
-            "window": window,
-            "data": fingerprint,
-            "code": code_fingerprint(),
-            "kernel": kernel.name(),
-        },
-        sort_keys=True,
-    )
-    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+) -> dict[str, Any]:
+    """What determines a result of ``kind`` (a record's key): nothing of the code but its version."""
+    return {
+        "kind": kind,
+        "config": asdict(config),
+        "profile": asdict(prof),
+        "seed": seed,
+        "stratified": stratified,
+        "window": window,
+        "data": fingerprint,
+        "results_version": RESULTS_VERSION,
+    }
+
+
+def describe(config: RNNConfig) -> str:
+    """``config`` in one line: the settings that differ from section 5.3.1's, at their sizes."""
+    base = asdict(RNNConfig())
+    changed = [f"{k}={v}" for k, v in asdict(config).items() if v != base[k]]
+    return ", ".join(changed) or "section 5.3.1's setup"
 
 
 def _prepare(
@@ -411,11 +184,9 @@ def _prepare(
     profile_name: str | None,
     scale: bool,
     window: int | None,
-    progress: bool | None,
-    run_data: RunData | None,
     caller: str,
-) -> tuple[Profile, RNNConfig, int, bool, RunData]:
-    """The profile, the configuration at its sizes, the frames per window, progress and data."""
+) -> tuple[Profile, RNNConfig, int]:
+    """The profile, the configuration at its sizes, and the frames per window."""
     prof = profile(profile_name)
     cfg = prof.scale(config) if scale else config
     frames_per_window = window_steps(cfg) if window is None else window
@@ -424,8 +195,12 @@ def _prepare(
             f"{caller}: window={window} frames is too short for {cfg.steps} time steps "
             f"on both sides (at least {2 * cfg.steps - 1})"
         )
-    shown = prof.name == "paper" if progress is None else progress
-    return prof, cfg, frames_per_window, shown, run_data or book_data()
+    return prof, cfg, frames_per_window
+
+
+def _shown(prof: Profile, progress: bool | None) -> bool:
+    """Progress bars: by default in the ``paper`` profile, whose runs take hours."""
+    return prof.name == "paper" if progress is None else progress
 
 
 def _training_windows(
@@ -464,7 +239,8 @@ def cross_validate(
         scale: scale ``config`` to the profile (off: run ``config`` as given).
         seed: seeds the windows and the folds (the models have ``config.seed``).
         stratified: stratified folds instead of the thesis's random ones.
-        use_cache: read and write the result cache.
+        use_cache: read the results store and the cache, and write a record
+            of what was trained (off: train, keep nothing).
         run_data: the corpus to use (default: :func:`book_data`).
         device: ``"cpu"`` (default) or ``"cuda"``.
         progress: progress bars (default: in the ``paper`` profile, whose runs
@@ -503,27 +279,32 @@ def cross_validate_many(
     """:func:`cross_validate` of each configuration of ``configs``, by the same keys.
 
     The arguments after ``configs`` are :func:`cross_validate`'s, for all of
-    them. The configurations that are not in the cache and draw the same
-    windows are trained together (:func:`retarget_lib.rnn.model.fit_shared`),
-    so that a model two of them hold (an LSTM's is the backward model of the
-    BLSTM with the same settings) is trained once. Each result is the one
-    :func:`cross_validate` gives for its configuration alone, and is cached
-    as such; its ``train_s`` counts a shared model in full.
+    them. The configurations that are in neither the store nor the cache
+    and draw the same windows are trained together
+    (:func:`retarget_lib.rnn.model.fit_shared`), so that a model two of
+    them hold (an LSTM's is the backward model of the BLSTM with the same
+    settings) is trained once. Each result is the one :func:`cross_validate`
+    gives for its configuration alone, and is recorded as such; its
+    ``train_s`` counts a shared model in full.
     """
     prof, book = profile(profile_name), run_data or book_data()
     results: dict[K, CVResult] = {}
-    todo: dict[int, list[tuple[K, RNNConfig, Path]]] = {}
+    todo: dict[int, list[tuple[K, RNNConfig, dict[str, Any]]]] = {}
     for name, config in configs.items():
-        _, cfg, frames_per_window, shown, _ = _prepare(
-            config, profile_name, scale, window, progress, book, "cross_validate"
+        _, cfg, frames_per_window = _prepare(config, profile_name, scale, window, "cross_validate")
+        key = result_key(
+            "cross-validation", cfg, prof, seed, stratified, frames_per_window, book.fingerprint
         )
-        key = _key(cfg, prof, seed, stratified, frames_per_window, book.fingerprint)
-        path = cache_dir() / f"{key}.json"
-        if use_cache and path.is_file():
-            results[name] = _from_json(json.loads(path.read_text()), cfg)
-        else:
-            todo.setdefault(frames_per_window, []).append((name, cfg, path))
+        found = store.find("cross-validation", key) if use_cache else None
+        if found is not None:
+            try:
+                results[name] = _from_record(found[0], found[1], cfg)
+                continue
+            except store.RecordError as err:
+                store.warn_unusable(err)
+        todo.setdefault(frames_per_window, []).append((name, cfg, key))
     for frames_per_window, group in todo.items():
+        keep_freed_memory()
         windows = _training_windows(book, prof, frames_per_window, seed)
         parts = protocol.folds(windows.expression, FOLDS, seed=seed, stratified=stratified)
         trained = fit_shared(
@@ -532,13 +313,17 @@ def cross_validate_many(
             book.corpus.weights,
             [np.delete(windows.middle, p) for p in parts],
             device=device,
-            progress=shown,
+            progress=_shown(prof, progress),
         )
         for c, models, train_s in trained:  # scored as soon as its models are trained
-            name, cfg, path = group[c]
+            name, cfg, key = group[c]
             result = _scored(cfg, prof, book, models, windows.middle, parts, train_s, device)
             if use_cache:
-                _write_json(path, result)
+                record = asdict(result)
+                for dropped in ("config", "cached"):  # the key holds the configuration
+                    record.pop(dropped)
+                path = store.put("cross-validation", key, record, train_s + result.predict_s)
+                store.missed(f"cross-validation of {describe(cfg)}", train_s, path)
             results[name] = result
     return {name: results[name] for name in configs}
 
@@ -549,7 +334,7 @@ def _scored(
     book: RunData,
     models: list[RNNRetargeter],
     middles: np.ndarray,
-    parts: list[np.ndarray],
+    parts: list[np.ndarray] | tuple[np.ndarray, ...],
     train_s: float,
     device: str | None,
 ) -> CVResult:
@@ -589,110 +374,158 @@ def _scored(
     )
 
 
-def _write_json(path: Path, result: CVResult) -> None:
-    record = asdict(result)  # the configuration becomes a dict too
-    record.pop("cached")
-    _atomic_json(path, record)
-
-
-def _atomic_json(path: Path, record: dict) -> None:
-    """Write ``record`` with the code fingerprint added."""
-    with _written_atomically(path) as tmp:
-        tmp.write_text(json.dumps({**record, "code": code_fingerprint()}))
-
-
-@contextmanager
-def _written_atomically(path: Path) -> Iterator[Path]:
-    """A temporary file beside ``path`` for the block to write; then renamed onto ``path``.
-
-    The rename is atomic, so a reader never sees half a file; a run killed
-    mid-write leaves only a ``.tmp`` file, which :func:`prune_cache` removes.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    os.close(handle)
-    yield Path(name)
-    os.replace(name, path)
-
-
-def prune_cache(*, dry_run: bool = False, unfinished_after_s: float = 3600.0) -> dict[Path, int]:
-    """Delete what the cache holds that this code can never read again; returns each file's bytes.
-
-    That is every record computed with another :func:`code_fingerprint` (or
-    written before records noted theirs), or that cannot be read; each
-    corpus :func:`book_data` stored with other :data:`DATA_SOURCES`; the saved
-    weights of a final model whose record goes or never was written; and
-    ``.tmp`` files that an interrupted run left more than
-    ``unfinished_after_s`` seconds ago (younger ones, and young weights
-    without a record, may still be being written).
-    Results of other checkouts that share the cache go too, so prune from
-    the checkout whose results you want to keep. ``dry_run`` lists the files
-    without deleting them.
-    """
-    folder = cache_dir()
-    if not folder.is_dir():
-        return {}
-    current = code_fingerprint()
-    kept: set[str] = set()
-    doomed: list[Path] = []
-    for record in sorted(folder.glob("*.json")):
-        try:
-            code = json.loads(record.read_text()).get("code")
-        except (OSError, ValueError):
-            code = None  # unreadable: no run will ever use it
-        if code == current:
-            kept.add(record.stem)
-        else:
-            doomed.append(record)
-    cutoff = time.time() - unfinished_after_s
-    for weights in sorted(folder.glob("*.pt")):  # a young one without a record may be mid-write
-        recorded = weights.with_suffix(".json").exists()
-        if weights.stem not in kept and (recorded or weights.stat().st_mtime < cutoff):
-            doomed.append(weights)
-    doomed += [p for p in sorted(folder.glob("*.tmp")) if p.stat().st_mtime < cutoff]
-    corpus = f"corpus-{_fingerprint(DATA_SOURCES)}-"  # stored corpora of other data code
-    doomed += [p for p in sorted(folder.glob("corpus-*.npz")) if not p.name.startswith(corpus)]
-    sizes = {path: path.stat().st_size for path in doomed}
-    if not dry_run:
-        for path in doomed:
-            path.unlink(missing_ok=True)
-    return sizes
-
-
-def _from_json(record: dict, config: RNNConfig) -> CVResult:
+def _from_record(record: dict[str, Any], path: Path, config: RNNConfig) -> CVResult:
+    """The :class:`CVResult` of a cross-validation record; :class:`~retarget_lib.store.RecordError` names a bad field."""
+    r = {
+        name: store.field(record, f"result.{name}", kind, path)
+        for name, kind in (
+            ("profile", str), ("folds", list), ("solved", list), ("counts", list),
+            ("target_counts", list), ("windows", int), ("train_s", (int, float)),
+            ("predict_s", (int, float)), ("first_loss", list), ("loss_every", int),
+        )
+    }  # fmt: skip
+    for name in ("folds", "solved"):
+        for i, fold in enumerate(r[name]):
+            if not isinstance(fold, dict) or set(fold) != set(cost.COST_REGIONS):
+                raise store.RecordError(
+                    f"{path}: field 'result.{name}' entry {i} should map {cost.COST_REGIONS} to costs"
+                )
+            if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in fold.values()):
+                raise store.RecordError(f"{path}: field 'result.{name}' entry {i} is not finite")
+    if len(r["folds"]) != FOLDS or len(r["counts"]) != 101:
+        raise store.RecordError(
+            f"{path}: field 'result.folds' or 'result.counts' has the wrong length"
+        )
     return CVResult(
         config=config,
-        profile=record["profile"],
-        folds=tuple(record["folds"]),
-        solved=tuple(record["solved"]),
-        counts=tuple(record["counts"]),
-        target_counts=tuple(record["target_counts"]),
-        windows=record["windows"],
-        train_s=record["train_s"],
-        predict_s=record["predict_s"],
-        first_loss=tuple(record["first_loss"]),
-        loss_every=record["loss_every"],
+        profile=r["profile"],
+        folds=tuple(r["folds"]),
+        solved=tuple(r["solved"]),
+        counts=tuple(r["counts"]),
+        target_counts=tuple(r["target_counts"]),
+        windows=r["windows"],
+        train_s=r["train_s"],
+        predict_s=r["predict_s"],
+        first_loss=tuple(r["first_loss"]),
+        loss_every=r["loss_every"],
         cached=True,
     )
+
+
+PROBE_EVERY = 120
+"""A network record keeps its first-stage probabilities at every this many frames of each test
+sequence (once a second at 120 fps), for the chapters that show how a class is chosen."""
 
 
 @dataclass(frozen=True, eq=False)
 class FinalModel:
     """A retargeter trained on all of a profile's training windows, no fold held out.
 
+    What the chapters show of it comes from its record: its raw predictions
+    on the held-out test sequences (``protocol.split(corpus, seed=0)``),
+    its first-stage probabilities at every :data:`PROBE_EVERY` frames of
+    them, and its size. The network itself (:attr:`retargeter`) is read from
+    the local cache, or trained again where it is not there: its weights
+    (57 MB for the book's final setup) are too large for the results store.
+
     Attributes:
-        retargeter: the trained :class:`~retarget_lib.rnn.RNNRetargeter`.
+        config: its configuration (at the profile's sizes).
         profile: the profile's name.
         windows: training windows per expression.
-        train_s: seconds its training took (when it was trained, also if read from the cache).
-        cached: whether it was read from the cache.
+        train_s: seconds its training took (when it was trained, also if read from a record).
+        predict_s: seconds it took to predict the test sequences, then.
+        test_cost: the cost (all 53 markers) of its raw predictions on the test
+            sequences (the frames it answers): what the retrain check compares.
+        models: ``(inputs, classes)`` of each of its trained models.
+        untrained: how many of its dozens had no training example (no model).
+        weights_bytes: the size of its saved weights.
+        outputs: per test sequence, its raw predictions ``(T, 14)`` (NaN at the margins).
+        probes: per test sequence, side and blendshape (``"happy backward smile"``),
+            the first-stage probabilities ``(P, classes)`` at frames 0, 120, 240, ...
+        cached: whether it was read from the results store or the cache.
     """
 
-    retargeter: RNNRetargeter
+    config: RNNConfig
     profile: str
     windows: int
     train_s: float
-    cached: bool = False
+    predict_s: float
+    test_cost: float
+    models: tuple[tuple[int, int], ...]
+    untrained: int
+    weights_bytes: int
+    outputs: dict[str, np.ndarray]
+    probes: dict[str, np.ndarray]
+    cached: bool
+    _book: RunData
+    _network: Callable[[], RNNRetargeter]
+
+    @cached_property
+    def retargeter(self) -> RNNRetargeter:
+        """The trained network: from the local cache, or trained again (with a note) where it is not."""
+        return self._network()
+
+    @cached_property
+    def _tests(self) -> dict[str, str]:
+        corpus = self._book.corpus
+        return {
+            store.digest(corpus.frames[t.index]): e
+            for e, t in protocol.split(corpus, seed=0).tests.items()
+        }
+
+    def predict(self, frames: np.ndarray) -> np.ndarray:
+        """Raw weights ``(T, 14)`` for ``frames``: the recorded ones for a test sequence, else the network's."""
+        frames = np.asarray(frames, dtype=np.float64)
+        expression = self._tests.get(store.digest(frames))
+        if expression is not None:
+            return self.outputs[expression].copy()
+        return self.retargeter.predict(frames)
+
+    def first_stage_probabilities(
+        self, expression: str, frame: int, blendshape: str
+    ) -> dict[str, np.ndarray]:
+        """Each side's first-stage probabilities ``(classes,)`` at ``frame`` of a test sequence.
+
+        ``frame`` must be a multiple of :data:`PROBE_EVERY` (the record keeps those).
+        """
+        if frame % PROBE_EVERY:
+            raise ValueError(f"frame {frame}: the record keeps every {PROBE_EVERY}th frame only")
+        return {
+            side: self.probes[f"{expression} {side} {blendshape}"][frame // PROBE_EVERY]
+            for side in self.config.sides
+        }
+
+
+def _outputs(
+    model: RNNRetargeter, book: RunData, device: str | None
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], float]:
+    """A network's raw predictions on the test sequences, its probes, and the seconds predicting took."""
+    corpus, outputs, probes = book.corpus, {}, {}
+    t0 = time.perf_counter()
+    for e, t in protocol.split(corpus, seed=0).tests.items():
+        outputs[e] = model.predict(corpus.frames[t.index], device=device)
+    predict_s = time.perf_counter() - t0
+    for e, t in protocol.split(corpus, seed=0).tests.items():
+        frames = corpus.frames[t.index]
+        probe = np.arange(0, len(frames), PROBE_EVERY)
+        before, after = model.config.margins
+        probe = probe[(probe >= before) & (probe < len(frames) - after)]
+        for b in model.config.blendshapes:
+            for side, p in model.first_stage_probabilities(frames, probe, b).items():
+                full = np.full((len(frames) // PROBE_EVERY + 1, p.shape[1]), np.nan)
+                full[probe // PROBE_EVERY] = p
+                probes[f"{e} {side} {b}"] = full
+    return outputs, probes, predict_s
+
+
+def test_cost(outputs: Mapping[str, np.ndarray], book: RunData) -> float:
+    """The total cost of raw predictions ``outputs`` on the test sequences (on the frames answered)."""
+    corpus, total = book.corpus, 0.0
+    for e, t in protocol.split(corpus, seed=0).tests.items():
+        predicted, frames = outputs[e], corpus.frames[t.index]
+        answered = ~np.isnan(predicted).any(axis=1)
+        total += cost.cost(predicted[answered], frames[answered], book.rig)["total"]
+    return total
 
 
 def final_retargeter(
@@ -711,29 +544,144 @@ def final_retargeter(
 
     The windows are those :func:`cross_validate` splits into folds (same
     ``seed``, same held-out test sequences); here all of them train one
-    retargeter, for use on the test sequences. The trained retargeter is kept
-    in the cache (:meth:`~retarget_lib.rnn.RNNRetargeter.save`, read back with
-    ``weights_only=True``) under a key made like a cross-validation result's.
-    The arguments are those of :func:`cross_validate`.
+    retargeter, for use on the test sequences. The result is a record of
+    kind ``network`` (with its outputs and probes as arrays), read from the
+    store or the cache like a cross-validation result; the network's weights
+    go to the local cache (``networks/<id>.npz``,
+    :meth:`~retarget_lib.rnn.RNNRetargeter.save`). The arguments are those
+    of :func:`cross_validate`.
     """
-    prof, cfg, frames_per_window, progress, book = _prepare(
-        config, profile_name, scale, window, progress, run_data, "final_retargeter"
-    )
-    key = _key(cfg, prof, seed, False, frames_per_window, book.fingerprint, kind="final")
-    weights, record = cache_dir() / f"{key}.pt", cache_dir() / f"{key}.json"
-    if use_cache and record.is_file() and weights.is_file():
-        meta = json.loads(record.read_text())
-        model = RNNRetargeter.load(weights, device=device)
-        return FinalModel(model, meta["profile"], meta["windows"], meta["train_s"], cached=True)
-    windows = _training_windows(book, prof, frames_per_window, seed)
+    prof, cfg, frames_per_window = _prepare(config, profile_name, scale, window, "final_retargeter")
+    book = run_data or book_data()
+    key = result_key("network", cfg, prof, seed, False, frames_per_window, book.fingerprint)
+    weights = store.cache_dir("networks") / f"{store.record_id('network', key)}.npz"
+
+    def train() -> tuple[RNNRetargeter, float]:
+        keep_freed_memory()
+        windows = _training_windows(book, prof, frames_per_window, seed)
+        t0 = time.perf_counter()
+        model = RNNRetargeter(cfg).fit(
+            book.corpus.frames, book.corpus.weights, windows.middle, device=device,
+            progress=_shown(prof, progress),
+        )  # fmt: skip
+        train_s = time.perf_counter() - t0
+        if use_cache:
+            with store.written_atomically(weights) as tmp:
+                model.save(tmp)
+        return model, train_s
+
+    def network() -> RNNRetargeter:
+        if use_cache and weights.is_file():
+            try:
+                store.touch(weights)
+                return RNNRetargeter.load(weights, device=device)
+            except ValueError as err:
+                store.warn_unusable(err)
+        model, train_s = train()
+        if use_cache:
+            store.missed(f"the weights of the network of {describe(cfg)}", train_s, weights)
+        return model
+
+    found = store.find("network", key) if use_cache else None
+    if found is not None:
+        try:
+            return _final_from_record(*found, cfg, book, network)
+        except store.RecordError as err:
+            store.warn_unusable(err)
     t0 = time.perf_counter()
-    model = RNNRetargeter(cfg).fit(
-        book.corpus.frames, book.corpus.weights, windows.middle, device=device, progress=progress
+    model, train_s = train()
+    outputs, probes, predict_s = _outputs(model, book, device)
+    models = tuple(
+        (int(d), int(c)) for s in model.stacks for d, c in zip(s.in_dims, s.n_classes, strict=True)
     )
-    result = FinalModel(model, prof.name, prof.windows_per_expression, time.perf_counter() - t0)
+    total = test_cost(outputs, book)
+    size = weights.stat().st_size if use_cache else 0
+    result = {
+        "profile": prof.name,
+        "windows": prof.windows_per_expression,
+        "train_s": train_s,
+        "predict_s": predict_s,
+        "test_cost": total,
+        "models": [list(m) for m in models],
+        "untrained": len(model.untrained),
+        "weights_bytes": size,
+    }
+    arrays = {f"output {e}": w for e, w in outputs.items()} | {
+        f"probe {k}": p for k, p in probes.items()
+    }
     if use_cache:
-        with _written_atomically(weights) as tmp:
-            model.save(tmp)  # the record is written last: it marks a complete model
-        meta = {"profile": result.profile, "windows": result.windows, "train_s": result.train_s}
-        _atomic_json(record, meta)
-    return result
+        path = store.put("network", key, result, time.perf_counter() - t0, arrays=arrays)
+        store.missed(f"network of {describe(cfg)}", train_s, path)
+    return FinalModel(
+        cfg, prof.name, prof.windows_per_expression, train_s, predict_s, total, models,
+        len(model.untrained), size, outputs, probes, False, book, lambda: model,
+    )  # fmt: skip
+
+
+def _final_from_record(
+    record: dict[str, Any],
+    path: Path,
+    cfg: RNNConfig,
+    book: RunData,
+    network: Callable[[], RNNRetargeter],
+) -> FinalModel:
+    """The :class:`FinalModel` of a network record and its arrays; RecordError names a bad field."""
+    arrays = store.read_arrays(path)
+    outputs = {k.split(" ", 1)[1]: v for k, v in arrays.items() if k.startswith("output ")}
+    probes = {k.split(" ", 1)[1]: v for k, v in arrays.items() if k.startswith("probe ")}
+    tests = protocol.split(book.corpus, seed=0).tests
+    for e, t in tests.items():
+        if e not in outputs or outputs[e].shape != (len(t.index), len(BLENDSHAPES)):
+            raise store.RecordError(
+                f"{store.arrays_path(path)}: array 'output {e}' is missing or of the wrong shape"
+            )
+    models = store.field(record, "result.models", list, path)
+    return FinalModel(
+        cfg,
+        store.field(record, "result.profile", str, path),
+        store.field(record, "result.windows", int, path),
+        store.field(record, "result.train_s", (int, float), path),
+        store.field(record, "result.predict_s", (int, float), path),
+        store.field(record, "result.test_cost", (int, float), path),
+        tuple((int(d), int(c)) for d, c in models),
+        store.field(record, "result.untrained", int, path),
+        store.field(record, "result.weights_bytes", int, path),
+        outputs,
+        probes,
+        True,
+        book,
+        network,
+    )
+
+
+def _current_record(path: Path) -> bool:
+    """Whether this code reads the record at ``path`` (its results version is this one)."""
+    try:
+        return store.read_record(path)["key"].get("results_version") == RESULTS_VERSION
+    except store.RecordError:
+        return False
+
+
+def prune_cache(*, keep_days: float = 14.0, dry_run: bool = False) -> dict[Path, int]:
+    """Delete local-cache entries that this code never reads and nobody used for ``keep_days``.
+
+    Records of another :data:`RESULTS_VERSION` (and their networks), corpora
+    and synthetic sessions built by other code, and LSTM kernels built for
+    another source, compiler or CPU; unreadable records and interrupted
+    writes go at once (:func:`retarget_lib.store.prune`). The results store
+    in the repository is never touched. Returns each deleted path's bytes.
+    """
+    from .rnn import kernel
+
+    def network(path: Path) -> bool:  # weights: kept while this code reads their record
+        places = [store.cache_dir(), store.results_dir()]
+        return any(p and _current_record(p / "records" / f"{path.stem}.json") for p in places)
+
+    current = {
+        "records": _current_record,
+        "networks": network,
+        "corpus": corpus.current_name,
+        "synth": lambda path: path.name == synth.session_name(),
+        "kernels": kernel.current,
+    }
+    return store.prune(current, keep_days=keep_days, dry_run=dry_run)

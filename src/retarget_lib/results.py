@@ -2,7 +2,7 @@
 
 :func:`thesis_retargeters` builds the two retargeters section 6 compares: the
 RBFN on 100 random training frames and the final RNN of section 5.3.9 (from
-:func:`retarget_lib.experiments.final_retargeter`, cached);
+:func:`retarget_lib.experiments.final_retargeter`, read from the results store);
 :meth:`Retargeters.methods` gives them, with the solve, as functions of frames.
 :func:`run_tests` runs each method (any function from frames ``(T, 53, 3)``
 to weights ``(T, 14)``) on every test sequence of a split and times it.
@@ -55,14 +55,24 @@ class Retargeters:
 
     def methods(self, rig: Rig) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
         """Frames to weights: ``solved`` (section 5.1), ``RBFN``, ``RNN`` (post-processed as
-        section 4.2 prescribes, the output the thesis's videos show) and ``RNN, raw``."""
-        rnn = self.final.retargeter
+        section 4.2 prescribes, the output the thesis's videos show) and ``RNN, raw``.
+
+        The RNN's raw weights on a test sequence are the ones its record keeps
+        (:meth:`~retarget_lib.experiments.FinalModel.predict`), so they are the
+        same on every machine; :meth:`recorded_seconds` gives the time the
+        network took to predict them.
+        """
+        rnn = self.final
         return {
             "solved": lambda f: solve(f, rig),
             "RBFN": self.rbfn.predict,
             "RNN": lambda f: postprocess(rnn.predict(f)),
             "RNN, raw": rnn.predict,
         }
+
+    def recorded_seconds(self) -> dict[str, float]:
+        """Per method of :meth:`methods`, prediction time measured when its outputs were recorded."""
+        return {"RNN": self.final.predict_s, "RNN, raw": self.final.predict_s}
 
 
 def thesis_retargeters(
@@ -159,8 +169,13 @@ def run_tests(
     corpus: protocol.Corpus,
     split: protocol.Split,
     methods: Mapping[str, Callable[[np.ndarray], np.ndarray]],
+    recorded: Mapping[str, float] | None = None,
 ) -> TestRun:
-    """Run and time each of ``methods`` on every test sequence of ``split``."""
+    """Run and time each of ``methods`` on every test sequence of ``split``.
+
+    ``recorded`` adds, per method, seconds spent before (a network's
+    prediction of outputs that its record keeps) to the time measured here.
+    """
     if not methods:
         raise ValueError("run_tests: give at least one method")
     frames = {e: corpus.frames[t.index] for e, t in split.tests.items()}
@@ -168,7 +183,7 @@ def run_tests(
     for name, method in methods.items():
         t0 = time.perf_counter()
         weights[name] = {e: np.asarray(method(f), dtype=np.float64) for e, f in frames.items()}
-        seconds[name] = time.perf_counter() - t0
+        seconds[name] = time.perf_counter() - t0 + (recorded or {}).get(name, 0.0)
         for e, w in weights[name].items():
             if w.shape != (len(frames[e]), 14):
                 raise ValueError(

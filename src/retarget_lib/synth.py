@@ -52,7 +52,6 @@ Where the synthetic actor differs from a real one, plainly:
 
 from __future__ import annotations
 
-import hashlib
 import io
 import json
 import os
@@ -1068,37 +1067,38 @@ def load_calibration(root: str | Path) -> tuple[Mocap, dict[str, np.ndarray]]:
     return mocap, rows
 
 
-def cache_dir() -> Path:
-    """Where generated sessions are cached: ``$RETARGET_CACHE``, else ``~/.cache/retarget_lib``."""
-    env = os.environ.get("RETARGET_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "retarget_lib"
-
-
 def generator_fingerprint() -> str:
-    """A short hash of the code that produces a session (this module and the file writer).
+    """A short hash of the code that produces a session (this module and all it imports).
 
     Part of the cache folder's name, so that any change to the generator, even
     one that forgot to bump :data:`SYNTH_FORMAT_VERSION`, builds a new session
     instead of reading a stale one.
     """
-    from . import iemocap
+    from . import store
 
-    digest = hashlib.sha256()
-    for module_file in (__file__, iemocap.__file__):
-        digest.update(Path(module_file).read_bytes())
-    return digest.hexdigest()[:10]
+    return store.source_fingerprint(__name__.rsplit(".", 1)[1])[:10]
+
+
+def session_name(seed: int = DEFAULT_SEED) -> str:
+    """The cache folder's name of the session of ``seed`` that this code generates."""
+    return f"synth-v{SYNTH_FORMAT_VERSION}-{generator_fingerprint()}-seed{seed}"
 
 
 def default_session(seed: int = DEFAULT_SEED) -> Path:
     """The root of the book's default session, generated (about 20 s) on first use.
 
-    The cache folder's name carries :data:`SYNTH_FORMAT_VERSION`, the
-    :func:`generator_fingerprint` and the seed. Generation writes into a
-    temporary sibling and renames it into place, so an interrupted run never
-    leaves a half-written session behind.
+    It lies in the ``synth`` folder of the local cache
+    (:func:`retarget_lib.store.cache_dir`), named by :func:`session_name`.
+    Generation writes into a temporary sibling and renames it into place, so
+    an interrupted run never leaves a half-written session behind. Sessions
+    of other generators are left alone (another checkout may use them);
+    ``scripts/prune_cache.py`` deletes those unused for a while.
     """
-    final = cache_dir() / f"synth-v{SYNTH_FORMAT_VERSION}-{generator_fingerprint()}-seed{seed}"
+    from . import store
+
+    final = store.cache_dir("synth") / session_name(seed)
     if final.is_dir():
+        store.touch(final)
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
@@ -1110,8 +1110,4 @@ def default_session(seed: int = DEFAULT_SEED) -> Path:
             raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    # Sessions of older generators are never read again; each is a few hundred MB.
-    for stale in final.parent.glob(f"synth-v*-seed{seed}"):
-        if stale != final:
-            shutil.rmtree(stale, ignore_errors=True)
     return final

@@ -72,9 +72,11 @@ def keep_freed_memory() -> bool:
     BLSTM of 6 steps in ``rnn_steps``: 35 s with glibc's defaults, 27 s
     without; measured in separate processes). With mmap off and trimming only
     above 2 GB, freed blocks are reused; the price is that the process stays
-    at its peak memory. :func:`train` and :func:`probabilities` call this;
-    ``RETARGET_MALLOC=system`` (or a C library without ``mallopt``) leaves
-    the allocator as it is.
+    at its peak memory. That is a change to the whole process, so it is
+    opt-in: :func:`train` and :func:`probabilities` never call this; the
+    book's runner (:mod:`retarget_lib.experiments`, before it trains) and
+    the benchmarks do. ``RETARGET_MALLOC=system`` (or a C library without
+    ``mallopt``) leaves the allocator as it is even then.
     """
     if os.environ.get(ENV_MALLOC, "keep") == "system":
         return False
@@ -318,6 +320,8 @@ class StackedLSTM(nn.Module):
         dtype: ``torch.float32`` normally; ``torch.float64`` for exact comparisons.
         bidirectional: torch-style bidirectional classifiers (see above).
     """
+
+    class_mask: torch.Tensor  # a buffer: 0 for a model's classes, -inf for the padding
 
     def __init__(
         self,
@@ -688,7 +692,6 @@ def train(
         raise ValueError(f"train: {len(specs)} specs for {stack.n_models} models")
     if any(len(s.middles) == 0 for s in specs):
         raise ValueError("train: every model needs at least one training example")
-    keep_freed_memory()
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
     middles = _padded([np.asarray(s.middles) for s in specs], 0).to(device)
@@ -741,7 +744,6 @@ def probabilities(
     Queries go through in chunks of ``chunk`` frames per model; by default
     as many as keep one step's gates near :data:`CHUNK_FLOATS` values.
     """
-    keep_freed_memory()
     device = features.device
     offsets, columns = (t.to(device) for t in stack_inputs(specs, features.shape[1] - 1))
     out = [np.zeros((len(q), c)) for q, c in zip(queries, stack.n_classes, strict=True)]

@@ -11,20 +11,19 @@ not vectorised everywhere.
 
 The C file is compiled at first use with the system's C compiler (``CC``,
 else ``cc``), vectorised for this CPU and threaded with OpenMP where the
-compiler can, into ``~/.cache/retarget_lib/kernels`` (``RETARGET_KERNELS``
-elsewhere), under a name that hashes the source, the flags, the compiler and
-the CPU, so a stale or foreign build is never loaded. ``scripts/setup.sh``
+compiler can, into the ``kernels`` folder of the local cache
+(:func:`retarget_lib.store.cache_dir`; ``RETARGET_KERNELS`` elsewhere),
+under a name that hashes the source, the flags, the compiler and the CPU, so a stale or foreign build is never loaded. ``scripts/setup.sh``
 installs Debian's gcc where no compiler is found. Without one, or with
 ``RETARGET_KERNEL=torch``, every step runs as torch operations: the same
 formulas, equal up to float32 rounding (the tests hold the two to each other
 at 1e-6), so a chapter's printed digits can differ in the last places.
-:func:`name` says which one runs; the runner's cache keys include it.
+:func:`name` says which one runs; a record notes it in its provenance.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 import platform
 import shutil
@@ -37,6 +36,8 @@ from functools import cache
 from pathlib import Path
 
 import torch
+
+from .. import store
 
 ENV_KERNEL = "RETARGET_KERNEL"
 ENV_DIR = "RETARGET_KERNELS"
@@ -100,11 +101,9 @@ def _cpu() -> str:
 
 
 def kernel_dir() -> Path:
-    """Where compiled kernels are kept."""
+    """Where compiled kernels are kept: ``RETARGET_KERNELS``, else the cache's ``kernels`` folder."""
     given = os.environ.get(ENV_DIR)
-    return (
-        Path(given).expanduser() if given else Path.home() / ".cache" / "retarget_lib" / "kernels"
-    )
+    return Path(given).expanduser() if given else store.cache_dir("kernels")
 
 
 def _targets(compiler: str, folder: Path) -> list[Path]:
@@ -113,10 +112,8 @@ def _targets(compiler: str, folder: Path) -> list[Path]:
     source = SOURCE.read_bytes()
     names = []
     for flags, link in _ATTEMPTS:
-        digest = hashlib.sha256(b"\0".join(
-            [source, " ".join(flags + link).encode(), version.encode(), _cpu().encode(), platform.machine().encode()]
-        )).hexdigest()[:16]  # fmt: skip
-        names.append(folder / f"lstm_cell-{digest}.so")
+        key = store.digest(source, " ".join(flags + link), version, _cpu(), platform.machine())
+        names.append(folder / f"lstm_cell-{key}.so")
     return names
 
 
@@ -148,24 +145,10 @@ def build(compiler: str, folder: Path) -> Path:
     raise RuntimeError("could not compile " + str(SOURCE) + ":\n" + "\n".join(errors))
 
 
-def prune(*, dry_run: bool = False) -> dict[Path, int]:
-    """Delete the builds in :func:`kernel_dir` that this source, compiler and CPU never load; their bytes.
-
-    Every change of ``lstm_cell.c``, of the flags, the compiler or the CPU
-    builds a new file and leaves the old one behind. Builds for another CPU
-    sharing the folder go too (they are rebuilt at their next use).
-    ``dry_run`` lists them without deleting. ``scripts/prune_cache.py`` calls this.
-    """
-    folder, compiler = kernel_dir(), _compiler()
-    if not folder.is_dir():
-        return {}
-    current = set(_targets(compiler, folder)) if compiler else set()
-    doomed = [p for p in sorted(folder.glob("lstm_cell-*.so")) if p not in current]
-    sizes = {p: p.stat().st_size for p in doomed}
-    if not dry_run:
-        for p in doomed:
-            p.unlink(missing_ok=True)
-    return sizes
+def current(path: Path) -> bool:
+    """Whether ``path`` is a build that this source, compiler and CPU load (for pruning)."""
+    compiler = _compiler()
+    return compiler is not None and path in _targets(compiler, path.parent)
 
 
 @cache

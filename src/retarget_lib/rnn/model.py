@@ -28,7 +28,9 @@ middle value, and :attr:`RNNRetargeter.untrained` lists those dozens.
 
 from __future__ import annotations
 
+import json
 import time
+import zipfile
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -42,7 +44,7 @@ from .quantise import SCHEMES, join_weights, n_first, n_second, split_weights
 
 DIRECTIONS: tuple[str, ...] = ("lstm", "blstm", "bidirectional")
 INPUTS: tuple[str, ...] = ("all", "regions", "specific")
-_FORMAT = 1  # version of the saved file layout
+_FORMAT = 2  # version of the saved file layout (2: .npz, no pickle)
 
 
 @dataclass(frozen=True)
@@ -293,52 +295,67 @@ class RNNRetargeter:
     # ------------------------------------------------------------------- storage
 
     def save(self, path: str | Path) -> Path:
-        """Write the configuration and weights to ``path`` (a torch file of plain tensors and lists)."""
+        """Write the configuration and weights to ``path``: an ``.npz`` of arrays and one JSON text.
+
+        Nothing in it is pickled: :meth:`load` reads it with ``allow_pickle=False``.
+        """
         if not self.stacks:
             raise RuntimeError("RNNRetargeter.save: nothing trained to save")
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {
+        meta = {
             "format": _FORMAT,
-            "config": {
-                k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self.config).items()
-            },
-            "mean": torch.from_numpy(self.mean),
-            "scale": torch.from_numpy(self.scale),
+            "config": asdict(self.config),
             "untrained": [[b, d] for b, d in self.untrained],
             "stacks": [
                 {
                     "in_dims": s.in_dims,
                     "n_classes": s.n_classes,
                     "slots": [[x.blendshape, x.side, x.stage, x.dozen] for x in slots],
-                    "state": {k: v.detach().cpu() for k, v in s.state_dict().items()},
+                    "state": list(s.state_dict()),
                 }
                 for s, slots in zip(self.stacks, self.slots, strict=True)
             ],
         }
-        torch.save(payload, path)
+        arrays = {
+            f"stack{i}.{name}": value.detach().cpu().numpy()
+            for i, s in enumerate(self.stacks)
+            for name, value in s.state_dict().items()
+        }
+        with path.open("wb") as f:  # a file object: np.savez would append .npz to a name
+            np.savez(f, meta=np.array(json.dumps(meta)), mean=self.mean, scale=self.scale, **arrays)
         return path
 
     @classmethod
     def load(cls, path: str | Path, *, device: str | None = None) -> RNNRetargeter:
-        """Read a retargeter written by :meth:`save` (``torch.load`` with ``weights_only=True``)."""
+        """Read a retargeter written by :meth:`save`; a ``ValueError`` names a bad file or array."""
         path = Path(path)
         try:
-            payload = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as err:  # torch raises several kinds for bad files
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                arrays = {name: z[name] for name in z.files}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
             raise ValueError(f"{path}: not a saved RNN retargeter ({err})") from err
-        if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
+        if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
             raise ValueError(f"{path}: not a saved RNN retargeter of format {_FORMAT}")
-        raw = dict(payload["config"])
+        raw = dict(meta["config"])
         raw["blendshapes"] = tuple(raw["blendshapes"])
         out = cls(RNNConfig(**raw))
-        out.mean = payload["mean"].numpy()
-        out.scale = payload["scale"].numpy()
-        out.untrained = [(str(b), int(d)) for b, d in payload["untrained"]]
+        out.mean, out.scale = arrays["mean"], arrays["scale"]
+        out.untrained = [(str(b), int(d)) for b, d in meta["untrained"]]
         dev = _device(device)
-        for entry in payload["stacks"]:
+        for i, entry in enumerate(meta["stacks"]):
             stack = _new_stack(out.config, entry["in_dims"], entry["n_classes"], None)
-            stack.load_state_dict(entry["state"])
+            missing = [n for n in entry["state"] if f"stack{i}.{n}" not in arrays]
+            if missing:
+                raise ValueError(f"{path}: array stack{i}.{missing[0]} is missing")
+            state = {n: torch.from_numpy(arrays[f"stack{i}.{n}"]) for n in entry["state"]}
+            try:
+                stack.load_state_dict(state)
+            except RuntimeError as err:
+                raise ValueError(
+                    f"{path}: stack {i} does not fit its configuration ({err})"
+                ) from err
             out.stacks.append(stack.to(dev).eval())
             out.slots.append([_Slot(*map(int, s)) for s in entry["slots"]])
         return out
