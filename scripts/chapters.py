@@ -3,23 +3,31 @@
     python scripts/chapters.py                      # print the chapters of _toc.yml
     python scripts/chapters.py --execute            # execute them all, storing outputs
     python scripts/chapters.py --execute book/x.ipynb ...   # only these
+    python scripts/chapters.py --execute --record   # ... and write what they train into results/
     python scripts/chapters.py --elsewhere          # chapters stored from another kind of CPU
+    python scripts/chapters.py --rnn                # the chapters that show RNN results
+    python scripts/chapters.py --no-rnn             # the others
 
 Execution runs each notebook top to bottom in a fresh kernel with the working
 folder set to the notebook's own, keeps the outputs, drops per-cell timing
 metadata (so diffs show only real changes), and fails on any error output.
-It notes in the notebook's metadata the machine it ran on (:func:`machine`):
-torch's matrix products sum in an order that depends on the CPU's vector
-instructions, and long float32 trainings carry those last-bit differences
-into the last digits of a table, so nbval on another kind of CPU can report
-them. ``--elsewhere`` names the chapters stored from another machine (the
-test command prints it before nbval).
+It notes in the notebook's metadata the machine it ran on
+(:func:`retarget_lib.store.machine_line`). The RNN results a chapter shows
+come from the results store (``results/``), so they are the same on every
+machine; what a chapter computes itself in float32 can still differ in the
+last digits on another kind of CPU, and ``--elsewhere`` names the chapters
+stored from another machine (the test command prints it before nbval).
+
+With ``--record``, a result that is not in the store is trained and written
+into it (``RETARGET_RECORD=1``), with the chapter's name in its provenance;
+a chapter that trained anything is then executed once more, so that its
+stored outputs are those every later run (which reads the store) gives.
 """
 
 from __future__ import annotations
 
 import argparse
-import platform
+import os
 import sys
 import time
 from pathlib import Path
@@ -32,17 +40,25 @@ ROOT = Path(__file__).resolve().parent.parent
 META = "retarget_lib"
 
 
-def machine() -> str:
-    """What decides the rounding of a chapter's float32 training: CPU model, torch's SIMD level, threads."""
-    import torch
+MISS = "not in the results store"
+"""What :func:`retarget_lib.store.missed` writes into a chapter's output when it trains."""
 
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-        model = next(ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        model = platform.processor() or platform.machine()
-    capability = torch.backends.cpu.get_cpu_capability()
-    return f"{model}, {capability}, {torch.get_num_threads()} threads"
+
+RNN_CALLS = ("experiments.cross_validate", "experiments.final_retargeter", "thesis_retargeters")
+"""The calls through which a chapter shows RNN results (read from the store, trained on a miss)."""
+
+
+def shows_rnn_results(path: Path) -> bool:
+    """Whether a code cell of the notebook at ``path`` makes one of :data:`RNN_CALLS`."""
+    nb = nbformat.read(path, as_version=4)
+    return any(c.cell_type == "code" and any(k in c.source for k in RNN_CALLS) for c in nb.cells)
+
+
+def machine() -> str:
+    """This machine in one line (:func:`retarget_lib.store.machine_line`)."""
+    from retarget_lib import store
+
+    return store.machine_line()
 
 
 def toc_chapters() -> list[Path]:
@@ -62,10 +78,11 @@ def toc_chapters() -> list[Path]:
     return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").exists()]
 
 
-def execute(path: Path, timeout: int = 1800) -> float:
-    """Execute one notebook in place; return the seconds it took."""
+def execute(path: Path, timeout: int = 1800) -> tuple[float, bool]:
+    """Execute one notebook in place; the seconds it took and whether it trained anything."""
     nb = nbformat.read(path, as_version=4)
     t0 = time.perf_counter()
+    os.environ["RETARGET_CHAPTER"] = path.stem  # the kernel inherits it: noted in new records
     client = NotebookClient(
         nb,
         timeout=timeout,
@@ -82,9 +99,10 @@ def execute(path: Path, timeout: int = 1800) -> float:
     ]
     if errors:
         raise RuntimeError(f"{path}: error outputs in cells {errors}")
+    trained = any(MISS in o.get("text", "") for c in nb.cells for o in c.get("outputs", []))
     nb.metadata.setdefault(META, {})["executed_on"] = machine()
     nbformat.write(nb, path)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, trained
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,11 +113,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--elsewhere", action="store_true", help="name the chapters stored from another machine"
     )
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--rnn", action="store_true", help="only the chapters showing RNN results")
+    group.add_argument("--no-rnn", action="store_true", help="only the other chapters")
+    parser.add_argument(
+        "--record", action="store_true", help="write what the chapters train into results/"
+    )
     parser.add_argument(
         "chapters", nargs="*", type=Path, help="notebooks (default: all of _toc.yml)"
     )
     args = parser.parse_args(argv)
     chapters = [p.resolve() for p in args.chapters] or toc_chapters()
+    if args.rnn or args.no_rnn:
+        chapters = [p for p in chapters if shows_rnn_results(p) == args.rnn]
     missing = [p for p in chapters if not p.is_file()]
     if missing:
         parser.error(f"no such notebook: {', '.join(map(str, missing))}")
@@ -118,9 +144,18 @@ def main(argv: list[str] | None = None) -> int:
     if not args.execute:
         print("\n".join(str(p.relative_to(ROOT)) for p in chapters))
         return 0
+    if args.record:
+        os.environ["RETARGET_RECORD"] = "1"
     for path in chapters:
         print(f"executing {path.relative_to(ROOT)} ...", flush=True)
-        print(f"  done in {execute(path):.1f} s", flush=True)
+        seconds, trained = execute(path)
+        print(f"  done in {seconds:.1f} s", flush=True)
+        if trained and args.record:
+            print("  it trained results now in the store: executing it again", flush=True)
+            seconds, trained = execute(path)
+            print(f"  done in {seconds:.1f} s", flush=True)
+        if trained:
+            print(f"  note: {path.name} trained results that are {MISS}", flush=True)
     return 0
 
 

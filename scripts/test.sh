@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
 # README command 2: every check CI runs, set-up included.
-#   1. ruff (lint and format)      2. pytest over tests/ (but tests/browser)
-#   3. nbval over every chapter    4. the book build, warnings as errors
-#   5. the built book in Chromium (tests/browser: every page, links, images, a player)
+#   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser)
+#   3. nbval over every chapter: those showing RNN results as another kind of CPU
+#      would run them (scripts/other_machine.py), so that their stored outputs are
+#      shown not to hang on the machine that recorded the results store
+#   4. the retrain check: the cheapest record of each chapter retrained from scratch
+#      and compared with the store (scripts/retrain.py --sample)
+#   5. the book build, warnings as errors
+#   6. the built book in Chromium (tests/browser: every page, links, images, a player)
 # Each stage prints its wall time; any failure stops the run with its exit code.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -24,19 +29,28 @@ stage() {
 stage "set-up" bash "$ROOT/scripts/setup.sh" --browser
 stage "ruff" "$VENV/bin/ruff" check src tests benchmarks scripts
 stage "ruff format" "$VENV/bin/ruff" format --check src tests benchmarks scripts
+stage "mypy" "$VENV/bin/mypy" src
 stage "unit tests" "$VENV/bin/pytest" -q -p no:cacheprovider --ignore=tests/browser tests
-mapfile -t chapters < <("$VENV/bin/python" "$ROOT/scripts/chapters.py")
-# Chapters whose outputs were stored on another kind of CPU: their float32
-# RNN tables can differ in the last digits here (scripts/chapters.py explains).
+mapfile -t plain < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --no-rnn)
+mapfile -t rnn < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --rnn)
 elsewhere=$("$VENV/bin/python" "$ROOT/scripts/chapters.py" --elsewhere)
 if [ -n "$elsewhere" ]; then
-    echo "note: stored outputs from another machine; nbval may report last-digit differences"
-    echo "      in their RNN results (bash scripts/execute.sh re-executes them here):"
+    echo "note: stored outputs from another machine (their RNN results come from results/;"
+    echo "      what a chapter computes itself in float32 may differ in its last digits):"
     echo "$elsewhere" | sed 's/^/      /'
 fi
-stage "nbval (${#chapters[@]} chapters)" env RETARGET_PROFILE=book "$VENV/bin/pytest" -q -p no:cacheprovider \
-    --nbval --nbval-current-env --nbval-cell-timeout=900 --junitxml="$ROOT/_build/nbval-junit.xml" \
-    --nbval-sanitize-with "$ROOT/tests/nbval_sanitize.cfg" "${chapters[@]}"
+nbval() {  # nbval REPORT CHAPTER...: under the environment words of the array nbval_env
+    local report=$1; shift
+    env RETARGET_PROFILE=book "${nbval_env[@]}" "$VENV/bin/pytest" -q -p no:cacheprovider \
+        --nbval --nbval-current-env --nbval-cell-timeout=900 --junitxml="$ROOT/_build/$report" \
+        --nbval-sanitize-with "$ROOT/tests/nbval_sanitize.cfg" "$@"
+}
+nbval_env=()
+stage "nbval (${#plain[@]} chapters)" nbval nbval-junit.xml "${plain[@]}"
+read -r -a nbval_env <<< "$("$VENV/bin/python" "$ROOT/scripts/other_machine.py")"
+stage "nbval as another machine would (${#rnn[@]} chapters; ${nbval_env[*]})" \
+    nbval nbval-rnn-junit.xml "${rnn[@]}"
+stage "retrain check" "$VENV/bin/python" "$ROOT/scripts/retrain.py" --sample
 stage "book build" "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet
 stage "browser" "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser
 echo "all checks passed"

@@ -134,3 +134,85 @@ def test_chapters_stored_from_another_machine_are_named(tmp_path, capsys):
         "there.ipynb: stored from some other CPU, AVX512, 8 threads",
         "bare.ipynb: stored from an unnamed machine",
     ]
+
+
+def _script(name: str):
+    """``scripts/<name>.py`` as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_chapters_showing_rnn_results_are_found_by_their_calls(tmp_path):
+    import nbformat
+
+    chapters = _chapters_script()
+    shows, plain = tmp_path / "shows.ipynb", tmp_path / "plain.ipynb"
+    for path, code in ((shows, "r = experiments.cross_validate(c)"), (plain, "x = 1")):
+        nb = nbformat.v4.new_notebook()
+        nb.cells = [nbformat.v4.new_markdown_cell("experiments.final_retargeter"), nbformat.v4.new_code_cell(code)]  # fmt: skip
+        nbformat.write(nb, path)
+    assert chapters.shows_rnn_results(shows) and not chapters.shows_rnn_results(plain)
+    rnn = {p.name for p in chapters.toc_chapters() if chapters.shows_rnn_results(p)}
+    assert {"rnn_steps.ipynb", "rnn_best.ipynb", "results_cost.ipynb"} <= rnn
+    assert "data.ipynb" not in rnn
+
+
+def test_another_machine_changes_every_choice_that_rounds_differently():
+    import torch
+
+    env = _script("other_machine").other_machine()
+    assert env["RETARGET_KERNEL"] == "torch"
+    assert env["ATEN_CPU_CAPABILITY"].upper() != torch.backends.cpu.get_cpu_capability()
+    assert int(env["OMP_NUM_THREADS"]) != torch.get_num_threads()
+
+
+def _record(tmp_path, monkeypatch, chapter: str, wall_s: float, total: float) -> Path:
+    from retarget_lib import experiments, store
+
+    monkeypatch.setenv("RETARGET_CHAPTER", chapter)
+    cfg = experiments.profile("book").scale(
+        experiments.thesis_config(hidden=100 + 50 * int(wall_s))
+    )
+    key = experiments.result_key("cross-validation", cfg, experiments.profile("book"), 0, False, 11, "d")  # fmt: skip
+    fold = dict.fromkeys(("eyes", "brows", "mouth", "total"), total / 5)
+    path = store.put("cross-validation", key, {"folds": [fold] * 5}, wall_s=wall_s)
+    store.machine.cache_clear()
+    return path
+
+
+def test_the_records_command_lists_each_record_and_the_stores_size(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RETARGET_RECORD", "1")
+    monkeypatch.setenv("RETARGET_RESULTS", str(tmp_path))
+    _record(tmp_path, monkeypatch, "rnn_steps", 3.0, 1000.0)
+    records = _script("records")
+    assert records.main([]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 2 and "rnn_steps" in lines[0] and "hidden=20" in lines[0]
+    assert "book" in lines[0] and lines[0].endswith("1,000") and "3 s" in lines[0]
+    assert lines[1].startswith("1 files,")
+    (tmp_path / "records" / "bad.json").write_text("{")
+    assert records.main([]) == 1
+    assert "UNREADABLE" in capsys.readouterr().out
+
+
+def test_the_retrain_sample_takes_the_cheapest_record_of_each_chapter(tmp_path, monkeypatch):
+    from retarget_lib import store
+
+    monkeypatch.setenv("RETARGET_RECORD", "1")
+    monkeypatch.setenv("RETARGET_RESULTS", str(tmp_path))
+    for chapter, wall_s in (("rnn_steps", 9.0), ("rnn_steps", 2.0), ("rnn_batch", 5.0)):
+        _record(tmp_path, monkeypatch, chapter, wall_s, 1000.0)
+    for chapter, wall_s in (("rnn_best", 80.0), ("rnn", 4.0)):
+        monkeypatch.setenv("RETARGET_CHAPTER", chapter)
+        store.put("network", {"n": wall_s}, {"test_cost": 1.0}, wall_s=wall_s)
+    retrain = _script("retrain")
+    everything = [(p, r) for p, r in store.records(tmp_path)]
+    sample = retrain.select(everything, sample=True, chapter=None)
+    assert sorted((r["provenance"]["chapter"], r["provenance"]["wall_s"]) for _, r in sample) == [
+        ("rnn", 4.0), ("rnn_batch", 5.0), ("rnn_steps", 2.0)
+    ]  # fmt: skip
+    assert len(retrain.select(everything, sample=False, chapter="rnn_steps")) == 2
