@@ -1,9 +1,12 @@
 """Seconds each chapter took under nbval, from the JUnit report scripts/test.sh writes.
 
-    python scripts/chapter_times.py [REPORT ...]     # default: _build/nbval-junit.xml
+    python scripts/chapter_times.py [REPORT[+REPORT] ...]
 
-Prints a Markdown table, one row per chapter and one column per report (the
-teachers' page quotes it, for a warm and an empty cache).
+Prints a Markdown table, one row per chapter and one column per argument
+(the teachers' page quotes it). ``a.xml+b.xml`` joins two reports into one
+column: the test command writes one for the chapters that show RNN results
+(``_build/nbval-rnn-junit.xml``) and one for the others
+(``_build/nbval-junit.xml``), and the default is those two joined.
 """
 
 from __future__ import annotations
@@ -32,15 +35,39 @@ def chapter_seconds(report: Path) -> dict[str, float]:
     return dict(seconds)
 
 
-def main(argv: list[str]) -> int:
-    reports = [Path(a) for a in argv] or [ROOT / "_build" / "nbval-junit.xml"]
-    columns = [chapter_seconds(r) for r in reports]
-    for report, times in zip(reports, columns, strict=True):
+def column(argument: str) -> dict[str, float]:
+    """The seconds per notebook of one argument: a report, or reports joined with ``+``."""
+    joined: dict[str, float] = {}
+    for part in argument.split("+"):
+        times = chapter_seconds(Path(part))
         if not times:
-            raise SystemExit(f"{report}: no notebook cells in the report")
-    print("| chapter | " + " | ".join(f"seconds ({r.name})" for r in reports) + " |")
-    print("|:--|" + "--:|" * len(reports))
-    for name in columns[0]:
+            raise SystemExit(f"{part}: no notebook cells in the report")
+        joined.update(times)
+    return joined
+
+
+def toc_order() -> list[str]:
+    """The chapters of _toc.yml in reading order (``book/x.ipynb``), from scripts/chapters.py."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("chapters", ROOT / "scripts" / "chapters.py")
+    assert spec is not None and spec.loader is not None
+    chapters = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(chapters)
+    return [p.relative_to(ROOT).as_posix() for p in chapters.toc_chapters()]
+
+
+def main(argv: list[str]) -> int:
+    build = ROOT / "_build"
+    found = [p for p in (build / "nbval-junit.xml", build / "nbval-rnn-junit.xml") if p.is_file()]
+    arguments = argv or ["+".join(map(str, found)) or str(build / "nbval-junit.xml")]
+    columns = [column(a) for a in arguments]
+    heads = [f"seconds ({'+'.join(Path(p).name for p in a.split('+'))})" for a in arguments]
+    print("| chapter | " + " | ".join(heads) + " |")
+    print("|:--|" + "--:|" * len(arguments))
+    toc = toc_order()
+    rank = {name: i for i, name in enumerate(toc)}
+    for name in sorted({n for c in columns for n in c}, key=lambda n: (rank.get(n, len(toc)), n)):
         cells = " | ".join(f"{c[name]:.0f}" if name in c else "–" for c in columns)
         print(f"| {Path(name).stem} | {cells} |")
     totals = " | ".join(f"{sum(c.values()):.0f}" for c in columns)

@@ -216,3 +216,26 @@ def test_the_retrain_sample_takes_the_cheapest_record_of_each_chapter(tmp_path, 
         ("rnn", 4.0), ("rnn_batch", 5.0), ("rnn_steps", 2.0)
     ]  # fmt: skip
     assert len(retrain.select(everything, sample=False, chapter="rnn_steps")) == 2
+
+
+def test_chapter_times_joins_the_two_nbval_reports_in_reading_order(tmp_path, capsys):
+    times = _script("chapter_times")
+
+    def report(path: Path, cases: dict[str, float]) -> Path:
+        body = "".join(
+            f'<testcase classname="book.{n}.ipynb" time="{t}"/>' for n, t in cases.items()
+        )
+        path.write_text(f"<testsuites><testsuite>{body}</testsuite></testsuites>")
+        return path
+
+    plain = report(tmp_path / "a.xml", {"data": 12.0})
+    rnn = report(tmp_path / "b.xml", {"rnn_steps": 9.0, "rnn": 20.0})
+    assert times.main([f"{plain}+{rnn}"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "| chapter | seconds (a.xml+b.xml) |"
+    assert lines[2:] == [
+        "| data | 12 |",
+        "| rnn | 20 |",
+        "| rnn_steps | 9 |",
+        "| all chapters | 41 |",
+    ]
