@@ -3,7 +3,8 @@
 #   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser)
 #   3. nbval over every chapter: those showing RNN results as another kind of CPU
 #      would run them (scripts/other_machine.py), so that their stored outputs are
-#      shown not to hang on the machine that recorded the results store
+#      shown not to hang on the machine that recorded the results store; the two
+#      groups side by side
 #   4. the retrain check: the cheapest record of each chapter retrained from scratch
 #      and compared with the store (scripts/retrain.py --sample)
 #   5. the book build, warnings as errors
@@ -45,11 +46,28 @@ nbval() {  # nbval REPORT CHAPTER...: under the environment words of the array n
         --nbval --nbval-current-env --nbval-cell-timeout=900 --junitxml="$ROOT/_build/$report" \
         --nbval-sanitize-with "$ROOT/tests/nbval_sanitize.cfg" "$@"
 }
-nbval_env=()
-stage "nbval (${#plain[@]} chapters)" nbval nbval-junit.xml "${plain[@]}"
-read -r -a nbval_env <<< "$("$VENV/bin/python" "$ROOT/scripts/other_machine.py")"
-stage "nbval as another machine would (${#rnn[@]} chapters; ${nbval_env[*]})" \
-    nbval nbval-rnn-junit.xml "${rnn[@]}"
+read -r -a other < <("$VENV/bin/python" "$ROOT/scripts/other_machine.py")
+both_nbval() {
+    # The two groups run side by side (the RNN chapters on one thread), each
+    # into its own log, shown when both are done; the session and its corpus
+    # are built first, so that they do not build them twice.
+    mkdir -p "$ROOT/_build"
+    local plain_rc=0 rnn_rc=0 plain_pid rnn_pid
+    nbval_env=()
+    nbval nbval-junit.xml "${plain[@]}" > "$ROOT/_build/nbval.log" 2>&1 &
+    plain_pid=$!
+    nbval_env=("${other[@]}")
+    nbval nbval-rnn-junit.xml "${rnn[@]}" > "$ROOT/_build/nbval-rnn.log" 2>&1 &
+    rnn_pid=$!
+    wait "$plain_pid" || plain_rc=$?
+    wait "$rnn_pid" || rnn_rc=$?
+    echo "--- ${#plain[@]} chapters:"; cat "$ROOT/_build/nbval.log"
+    echo "--- ${#rnn[@]} chapters that show RNN results, as another machine would (${other[*]}):"
+    cat "$ROOT/_build/nbval-rnn.log"
+    [ "$plain_rc" -eq 0 ] && [ "$rnn_rc" -eq 0 ]
+}
+stage "the session and its corpus" "$VENV/bin/python" -c "from retarget_lib.corpus import book_data; book_data()"
+stage "nbval (${#plain[@]} chapters, and ${#rnn[@]} as another machine would)" both_nbval
 stage "retrain check" "$VENV/bin/python" "$ROOT/scripts/retrain.py" --sample
 stage "book build" "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet
 stage "browser" "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser
