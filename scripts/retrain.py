@@ -29,7 +29,7 @@ from retarget_lib.rnn import RNNConfig
 
 TOLERANCE = 0.02
 """The largest relative difference of a fold's cost that the check accepts. Measured on
-this project's Intel machine (2026-12-18) by retraining 41 records as another machine
+this project's Intel machine (2026-12-18) by retraining 28 records as another machine
 would (``scripts/other_machine.py``: AVX2 instead of AVX-512, one thread instead of
 two, torch's LSTM steps instead of the compiled ones): the short runs came out bit
 for bit the same, the long ones moved a fold by at most 0.54 % (11 time steps on
