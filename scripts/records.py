@@ -26,7 +26,6 @@ from retarget_lib.rnn import RNNConfig
 def summary(record: dict) -> list[str]:
     """A record's columns: id, kind, chapter, configuration, profile, machine, seconds, total."""
     key, result, made = record["key"], record["result"], record["provenance"]
-    config = dict(key["config"], blendshapes=tuple(key["config"]["blendshapes"]))
     if record["kind"] == "cross-validation":
         total = sum(fold["total"] for fold in result["folds"])
         extra = [f"window {key['window']}"] + (["stratified"] if key["stratified"] else [])
@@ -35,7 +34,7 @@ def summary(record: dict) -> list[str]:
     return [
         record["kind"],
         made.get("chapter") or "-",
-        "; ".join([describe(RNNConfig(**config)), *extra]),
+        "; ".join([describe(RNNConfig.from_dict(key["config"])), *extra]),
         key["profile"]["name"],
         store.machine_line(made["machine"]),
         f"{made['wall_s']:.0f} s",

@@ -58,7 +58,7 @@ def select(records: list[tuple[Path, dict]], sample: bool, chapter: str | None) 
 def retrain(record: dict, run: experiments.RunData) -> tuple[list[float], list[float]]:
     """The stored and the retrained values of ``record`` (fold totals, or the test cost)."""
     key, result = record["key"], record["result"]
-    config = RNNConfig(**dict(key["config"], blendshapes=tuple(key["config"]["blendshapes"])))
+    config = RNNConfig.from_dict(key["config"])
     common = {
         "profile_name": key["profile"]["name"], "scale": False, "seed": key["seed"],
         "use_cache": False, "run_data": run, "window": key["window"],
@@ -92,9 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     for path, record in select(readable, args.sample, args.chapter):
         key, chapter = record["key"], record["provenance"].get("chapter") or "-"
-        config = experiments.describe(
-            RNNConfig(**dict(key["config"], blendshapes=tuple(key["config"]["blendshapes"])))
-        )
+        config = experiments.describe(RNNConfig.from_dict(key["config"]))
         if key["data"] != run.fingerprint or key["results_version"] != experiments.RESULTS_VERSION:
             stale.append(f"{path}: recorded on data {key['data']} at results version "
                          f"{key['results_version']}; this code has {run.fingerprint} at "

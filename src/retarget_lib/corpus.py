@@ -68,8 +68,7 @@ def session_files(session: Session) -> list[Path]:
 def book_data() -> RunData:
     """The book's session (:mod:`retarget_lib.data`), cleaned and solved: once per process, kept on disk."""
     root = data.session_root()
-    name = f"corpus-v{_FORMAT}-{store.source_fingerprint(*BUILT_BY)}-{store.files_key(root)}.npz"
-    path = store.cache_dir("corpus") / name
+    path = store.cache_dir("corpus") / f"{_prefix()}{store.files_key(root)}.npz"
     stored = read(path)
     if stored is not None:
         store.touch(path)
@@ -82,9 +81,14 @@ def book_data() -> RunData:
     return run
 
 
+def _prefix() -> str:
+    """The start of the names of the corpora this code builds: format and code fingerprint."""
+    return f"corpus-v{_FORMAT}-{store.source_fingerprint(*BUILT_BY)}-"
+
+
 def current_name(path: Path) -> bool:
     """Whether ``path`` is a corpus that this code's :func:`book_data` may read (for pruning)."""
-    return path.name.startswith(f"corpus-v{_FORMAT}-{store.source_fingerprint(*BUILT_BY)}-")
+    return path.name.startswith(_prefix())
 
 
 def write(path: Path, run: RunData) -> None:

@@ -501,12 +501,12 @@ def _outputs(
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], float]:
     """A network's raw predictions on the test sequences, its probes, and the seconds predicting took."""
     corpus, outputs, probes = book.corpus, {}, {}
+    tests = {e: corpus.frames[t.index] for e, t in protocol.split(corpus, seed=0).tests.items()}
     t0 = time.perf_counter()
-    for e, t in protocol.split(corpus, seed=0).tests.items():
-        outputs[e] = model.predict(corpus.frames[t.index], device=device)
+    for e, frames in tests.items():
+        outputs[e] = model.predict(frames, device=device)
     predict_s = time.perf_counter() - t0
-    for e, t in protocol.split(corpus, seed=0).tests.items():
-        frames = corpus.frames[t.index]
+    for e, frames in tests.items():
         probe = np.arange(0, len(frames), PROBE_EVERY)
         before, after = model.config.margins
         probe = probe[(probe >= before) & (probe < len(frames) - after)]

@@ -45,6 +45,7 @@ import hashlib
 import json
 import os
 import platform
+import shutil
 import subprocess
 import tempfile
 import time
@@ -157,13 +158,14 @@ def module_closure(*modules: str) -> tuple[str, ...]:
     inside functions count too, so a module loaded lazily is covered.
     A package's ``__init__`` is included with any of its modules.
     """
+    missing = [m for m in modules if _module_file(m) is None]
+    if missing:
+        raise ValueError(f"module_closure: no module {PACKAGE.name}.{missing[0]}")
     todo, seen = list(modules), set()
     while todo:
         name = todo.pop()
         path = _module_file(name)
-        if name in seen or path is None:
-            if path is None and name not in seen:
-                raise ValueError(f"module_closure: no module {PACKAGE.name}.{name}")
+        if name in seen or path is None:  # imports and parents are filtered to files already
             continue
         seen.add(name)
         todo.extend(_imports(name, path))
@@ -422,8 +424,8 @@ def put(
     ``arrays`` go into a compressed ``.npz`` beside it (:func:`arrays_path`),
     written before the record, which marks a complete entry.
     """
-    store = results_dir()
-    root = store if recording() and store is not None else cache_dir()
+    results = results_dir()
+    root = results if recording() and results is not None else cache_dir()
     path = root / "records" / f"{record_id(kind, key)}.json"
     if arrays:
         with written_atomically(arrays_path(path)) as tmp, tmp.open("wb") as f:
@@ -523,8 +525,6 @@ def _size(path: Path) -> int:
 
 def _remove(path: Path) -> None:
     if path.is_dir():
-        import shutil
-
         shutil.rmtree(path, ignore_errors=True)
     else:
         path.unlink(missing_ok=True)

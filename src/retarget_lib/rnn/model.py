@@ -31,9 +31,10 @@ from __future__ import annotations
 import json
 import time
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -81,6 +82,11 @@ class RNNConfig:
     learning_rate: float = 0.001
     blendshapes: tuple[str, ...] = BLENDSHAPES
     seed: int = 0
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> RNNConfig:
+        """The configuration that ``dataclasses.asdict`` gave as ``values`` (also read back from JSON)."""
+        return cls(**{**values, "blendshapes": tuple(values["blendshapes"])})
 
     def __post_init__(self) -> None:
         checks = [
@@ -338,9 +344,7 @@ class RNNRetargeter:
             raise ValueError(f"{path}: not a saved RNN retargeter ({err})") from err
         if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
             raise ValueError(f"{path}: not a saved RNN retargeter of format {_FORMAT}")
-        raw = dict(meta["config"])
-        raw["blendshapes"] = tuple(raw["blendshapes"])
-        out = cls(RNNConfig(**raw))
+        out = cls(RNNConfig.from_dict(meta["config"]))
         out.mean, out.scale = arrays["mean"], arrays["scale"]
         out.untrained = [(str(b), int(d)) for b, d in meta["untrained"]]
         dev = _device(device)
