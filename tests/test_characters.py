@@ -10,8 +10,13 @@ import pytest
 
 from retarget_lib import characters
 from retarget_lib.characters import CHARACTERS, Character, load_character, unity_weights
-from retarget_lib.markers import BLENDSHAPE_MARKERS, BLENDSHAPES, EYELID_RULE, FACE_MARKERS
-from retarget_lib.synth import mirror_index
+from retarget_lib.markers import (
+    BLENDSHAPE_MARKERS,
+    BLENDSHAPES,
+    EYELID_RULE,
+    FACE_MARKERS,
+    mirror_index,
+)
 
 B = {name: i for i, name in enumerate(BLENDSHAPES)}
 M = {name: i for i, name in enumerate(FACE_MARKERS)}

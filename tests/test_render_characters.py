@@ -14,8 +14,7 @@ import pytest
 
 from retarget_lib import render
 from retarget_lib.characters import load_character
-from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS, MARKERS
-from retarget_lib.synth import neutral_layout
+from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS, MARKERS, neutral_layout
 
 B = {name: i for i, name in enumerate(BLENDSHAPES)}
 M = {name: i for i, name in enumerate(FACE_MARKERS)}

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from retarget_lib import synth
+from retarget_lib import markers, synth
 from retarget_lib.iemocap import open_session, read_emo_evaluation, read_mocap
 from retarget_lib.markers import BLENDSHAPES, EYELID_RULE, MARKERS, REGIONS, marker_index
 
@@ -58,11 +58,11 @@ def _frames_of(turns, time: np.ndarray, speaker: str) -> np.ndarray:
 
 
 def test_layout_is_symmetric_with_the_nose_tip_at_the_origin():
-    xyz = synth.neutral_layout()
+    xyz = markers.neutral_layout()
     assert xyz.shape == (55, 3)
     np.testing.assert_array_equal(xyz[MARKERS.index("TNOSE")], 0.0)
-    np.testing.assert_array_equal(xyz[synth.mirror_index()], xyz * [-1.0, 1.0, 1.0])
-    mirror = synth.mirror_index()
+    np.testing.assert_array_equal(xyz[markers.mirror_index()], xyz * [-1.0, 1.0, 1.0])
+    mirror = markers.mirror_index()
     assert MARKERS[mirror[MARKERS.index("LC8")]] == "RC8"
     assert MARKERS[mirror[MARKERS.index("Mou1")]] == "Mou5"
     # +X is the subject's left, +Z up, +Y backwards; chin to forehead about 165 mm.
@@ -350,12 +350,12 @@ def test_default_session_is_cached_atomically(tmp_path, monkeypatch):
         real(root, seed, TINY)
         raise KeyboardInterrupt  # interrupted after writing everything but the rename
 
-    monkeypatch.setattr(synth, "generate_session", broken)
+    monkeypatch.setattr(synth.session, "generate_session", broken)
     with pytest.raises(KeyboardInterrupt):
         synth.default_session()
     folder = tmp_path / "synth"
     assert list(folder.iterdir()) == []  # no half session left behind
-    monkeypatch.setattr(synth, "generate_session", tiny)
+    monkeypatch.setattr(synth.session, "generate_session", tiny)
     (folder / f"synth-v0-0123456789-seed{synth.DEFAULT_SEED}").mkdir()  # another checkout's
     root = synth.default_session()
     assert root.parent == folder and root.name == synth.session_name()
@@ -401,7 +401,7 @@ def test_load_calibration_returns_each_pose(tmp_path):
         assert np.all(np.delete(held, BLENDSHAPES.index(name), axis=1) == 0.0)
     assert np.all(truth.weights[rows["neutral"]] == 0.0)
     # the neutral pose sits at the neutral layout, up to sensor noise
-    err = np.abs(mocap.xyz[rows["neutral"]].mean(axis=0) - synth.neutral_layout())
+    err = np.abs(mocap.xyz[rows["neutral"]].mean(axis=0) - markers.neutral_layout())
     assert err.max() < 0.1
 
 

@@ -115,6 +115,53 @@ EYELID_RULE: tuple[tuple[str, str], ...] = (("LLID", "LC8"), ("RLID", "RC8"))
 """Section 4.1: each eyelid marker and the cheek marker it may never be below."""
 
 
+# The neutral layout of the procedural actor (and the placement guide of the
+# scanned one), in mm: nose tip at the origin, +X to the subject's left,
+# +Y backwards, +Z up.
+# Midline and left-side markers (x >= 0), in mm. Rounded and symmetrised from
+# the averaged real placements in the format reference; right-side markers are
+# the mirror images (x negated), listed in _MIRROR.
+_LEFT_AND_MIDLINE: dict[str, tuple[float, float, float]] = {
+    "CH2": (0, 27, -65), "CH3": (26, 36, -59),
+    "FH2": (0, 26, 82), "FH3": (25, 37, 97),
+    "LC1": (50, 60, -46), "LC2": (60, 59, -22), "LC3": (62, 52, 24), "LC4": (30, 31, -19),
+    "LC5": (44, 33, -2), "LC6": (21, 27, 9), "LC7": (43, 35, 14), "LC8": (18, 30, 22),
+    "LLID": (33, 28, 44), "MH": (0, 19, 40), "MNOSE": (0, 12, 22),
+    "LNSTRL": (15, 18, 1), "TNOSE": (0, 0, 0),
+    "LBM0": (27, 26, 65), "LBM1": (18, 29, 82), "LBM2": (38, 39, 80), "LBM3": (47, 38, 65),
+    "LBRO1": (7, 19, 58), "LBRO2": (30, 27, 51), "LBRO3": (48, 33, 53), "LBRO4": (61, 51, 45),
+    "Mou3": (0, 18, -22), "Mou4": (11, 19, -23), "Mou5": (28, 34, -35),
+    "Mou6": (13, 26, -51), "Mou7": (0, 25, -53),
+    "LHD": (50, 56, 126),
+}  # fmt: skip
+
+_MIRROR: dict[str, str] = {
+    "CH1": "CH3", "FH1": "FH3", "RLID": "LLID", "RNSTRL": "LNSTRL",
+    "Mou1": "Mou5", "Mou2": "Mou4", "Mou8": "Mou6", "RHD": "LHD",
+    **{f"RC{i}": f"LC{i}" for i in range(1, 9)},
+    **{f"RBM{i}": f"LBM{i}" for i in range(4)},
+    **{f"RBRO{i}": f"LBRO{i}" for i in range(1, 5)},
+}  # fmt: skip
+
+
+def neutral_layout() -> np.ndarray:
+    """The actor's neutral face: ``(55, 3)`` mm in ``MARKERS`` order, TNOSE at the origin."""
+    out = np.empty((len(MARKERS), 3))
+    for i, name in enumerate(MARKERS):
+        if name in _MIRROR:
+            x, y, z = _LEFT_AND_MIDLINE[_MIRROR[name]]
+            out[i] = (-x, y, z)
+        else:
+            out[i] = _LEFT_AND_MIDLINE[name]
+    return out
+
+
+def mirror_index() -> np.ndarray:
+    """For each marker, the index of its left/right mirror (itself on the midline)."""
+    pair = {**_MIRROR, **{v: k for k, v in _MIRROR.items()}}
+    return np.array([MARKERS.index(pair.get(n, n)) for n in MARKERS], dtype=np.intp)
+
+
 class UnknownMarkerError(KeyError):
     """A marker name that is neither canonical nor one of the known spelling variants."""
 

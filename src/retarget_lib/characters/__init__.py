@@ -40,8 +40,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..markers import BLENDSHAPES, FACE_MARKERS
-from ..synth import neutral_layout
+from ..markers import BLENDSHAPES, FACE_MARKERS, neutral_layout
 from . import _designs
 from ._face import MIX, blendshape_deltas, build, marker_vertices, mirror_map
 
