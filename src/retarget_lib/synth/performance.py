@@ -307,15 +307,15 @@ def _speech(
     weights[frames, _B["mouth_narrow"]] += narrow[c] * pulse
 
 
-def _blinks(eyes: np.ndarray, rng: np.random.Generator) -> None:
-    """Blinks every few seconds (gamma intervals, mean 3.6 s) into ``eyes`` (T, 2: left, right).
+def _blinks(eyes: np.ndarray, rng: np.random.Generator, mean_gap_s: float = 3.6) -> None:
+    """Blinks every few seconds (gamma intervals, mean ``mean_gap_s``) into ``eyes`` (T, 2: left, right).
 
     A blink closes in 70-100 ms, stays shut 2-5 frames and reopens in 130-220 ms;
     the second eye follows 1-2 frames later; one blink in five is incomplete.
     """
     t_total = len(eyes) / FPS
-    n = int(t_total / 3.0) + 10
-    times = np.cumsum(0.4 + rng.gamma(2.0, 1.6, n))
+    n = int(t_total / 3.0 * (3.6 / mean_gap_s)) + 10
+    times = np.cumsum(0.4 + rng.gamma(2.0, (mean_gap_s - 0.4) / 2.0, n))
     times = times[times < t_total - 0.5]
     for t in times:
         env = _ramp_envelope(

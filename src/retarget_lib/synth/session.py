@@ -8,7 +8,7 @@ import os
 import shutil
 import tempfile
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,12 +39,18 @@ SYNTH_FORMAT_VERSION = 2
 @dataclass(frozen=True, eq=False)
 class GroundTruth:
     """What a real recording lacks: true weights ``(T, 14)``, fault-free positions
-    ``(T, 55, 3)`` mm, a ``(T, 55)`` mask per fault kind and the per-marker noise sigma (mm)."""
+    ``(T, 55, 3)`` mm, a ``(T, 55)`` mask per fault kind and the per-marker noise sigma (mm).
+
+    For the scanned actor also the 53 control curves ``(T, 53)`` that moved
+    the face; its ``weights`` are then the 14 thesis weights that explain the
+    fault-free markers best (see :mod:`retarget_lib.synth.scanned`).
+    """
 
     weights: np.ndarray
     xyz: np.ndarray
     masks: dict[str, np.ndarray]
     noise_sigma: np.ndarray
+    controls: np.ndarray | None = None
 
 
 def _record(
@@ -120,7 +126,7 @@ def calibration_weights(
     return w, poses
 
 
-def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """numpy's .npz format with fixed timestamps, so equal arrays give equal bytes."""
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         for key, value in arrays.items():
@@ -131,16 +137,18 @@ def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
             zf.writestr(info, buf.getvalue())
 
 
-def write_ground_truth(path: str | Path, truth: GroundTruth) -> Path:
+def write_ground_truth(
+    path: str | Path, truth: GroundTruth, neutral: np.ndarray | None = None
+) -> Path:
     """Write ``truth`` as an ``.npz`` that :func:`load_ground_truth` reads (same bytes for same data).
 
-    Positions are stored as float32 offsets from the neutral layout (exact
-    zeros at rest compress well; float32 is exact to about 1e-5 mm here), masks
-    as packed bits.
+    Positions are stored as float32 offsets from ``neutral`` (default: the
+    neutral layout; exact zeros at rest compress well; float32 is exact to
+    about 1e-5 mm here), masks as packed bits, control curves as float32.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    neutral = neutral_layout()
+    neutral = neutral_layout() if neutral is None else neutral
     arrays = {
         "weights": truth.weights,
         "offset": (truth.xyz - neutral).astype(np.float32),
@@ -148,7 +156,9 @@ def write_ground_truth(path: str | Path, truth: GroundTruth) -> Path:
         "noise_sigma": truth.noise_sigma,
         **{f"mask_{k}": np.packbits(v, axis=0) for k, v in truth.masks.items()},
     }
-    _save_npz(path, arrays)
+    if truth.controls is not None:
+        arrays["controls"] = truth.controls.astype(np.float32)
+    save_npz(path, arrays)
     return path
 
 
@@ -161,7 +171,8 @@ def load_ground_truth(root: str | Path, dialog: str) -> GroundTruth:
         masks = {
             k: np.unpackbits(z[f"mask_{k}"], axis=0, count=n).astype(bool) for k in FAULT_KINDS
         }
-        return GroundTruth(weights, xyz, masks, z["noise_sigma"])
+        controls = z["controls"].astype(np.float64) if "controls" in z.files else None
+        return GroundTruth(weights, xyz, masks, z["noise_sigma"], controls)
 
 
 def generate_session(
@@ -189,11 +200,22 @@ def generate_session(
     weights, poses = calibration_weights()
     k = len(config.dialogs)
     mocap, truth = _record(weights, model, NOISE_ONLY, _rng(seed, k, 2))
+    write_calibration(root, mocap, truth, poses)
+    return root
+
+
+def write_calibration(
+    root: Path,
+    mocap: Mocap,
+    truth: GroundTruth,
+    poses: dict[str, list[int]],
+    neutral: np.ndarray | None = None,
+) -> None:
+    """Write a calibration take: ``calibration/calibration.txt``, ``poses.json`` and its ground truth."""
     write_mocap(root / "calibration" / "calibration.txt", mocap, decimals=4)
     lines = [f"  {json.dumps(name)}: {json.dumps(rows)}" for name, rows in poses.items()]
     (root / "calibration" / "poses.json").write_text("{\n" + ",\n".join(lines) + "\n}\n")
-    write_ground_truth(truth_dir / "calibration.npz", truth)
-    return root
+    write_ground_truth(root / "ground_truth" / "calibration.npz", truth, neutral)
 
 
 def load_calibration(root: str | Path) -> tuple[Mocap, dict[str, np.ndarray]]:
@@ -240,22 +262,31 @@ def default_session(seed: int = DEFAULT_SEED) -> Path:
     """The root of the book's default session, generated (about 20 s) on first use.
 
     It lies in the ``synth`` folder of the local cache
-    (:func:`retarget_lib.store.cache_dir`), named by :func:`session_name`.
-    Generation writes into a temporary sibling and renames it into place, so
-    an interrupted run never leaves a half-written session behind. Sessions
+    (:func:`retarget_lib.store.cache_dir`), named by :func:`session_name`,
+    written by :func:`cached_session`. Sessions
     of other generators are left alone (another checkout may use them);
     ``scripts/prune_cache.py`` deletes those unused for a while.
     """
+    return cached_session(session_name(seed), lambda tmp: generate_session(tmp, seed))
+
+
+def cached_session(name: str, generate: Callable[[Path], object]) -> Path:
+    """The session folder ``name`` in the ``synth`` folder of the local cache, written once.
+
+    ``generate(tmp)`` writes the session into a temporary sibling, which is
+    then renamed into place, so an interrupted run never leaves a
+    half-written session behind.
+    """
     from .. import store
 
-    final = store.cache_dir("synth") / session_name(seed)
+    final = store.cache_dir("synth") / name
     if final.is_dir():
         store.touch(final)
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
     try:
-        generate_session(tmp, seed)
+        generate(tmp)
         os.rename(tmp, final)
     except OSError:
         if not final.is_dir():  # not a lost race with another process: a real failure
