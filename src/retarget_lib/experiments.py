@@ -66,6 +66,7 @@ from .profiles import (
 from .rnn import RNNConfig, RNNRetargeter, fit_shared
 from .rnn.batched import keep_freed_memory
 from .rnn.quantise import to_integers
+from .synth import scanned
 
 __all__ = [
     "ABLATION_SUBSET",
@@ -681,7 +682,9 @@ def prune_cache(*, keep_days: float = 14.0, dry_run: bool = False) -> dict[Path,
         "records": _current_record,
         "networks": network,
         "corpus": corpus.current_name,
-        "synth": lambda path: path.name == synth.session_name(),
+        "synth": lambda path: (
+            path.name == synth.session_name() or path.name.startswith(scanned.name_prefix())
+        ),
         "kernels": kernel.current,
     }
     return store.prune(current, keep_days=keep_days, dry_run=dry_run)

@@ -53,6 +53,11 @@ class Profile:
             on the synthetic session, which is shorter than the thesis's
             IEMOCAP session: its pools of 11-frame angry and neutral
             windows hold 19 479 and 19 707, not 20 000.
+        dialogs: how many dialogs the scanned actor records (IEMOCAP has 14
+            per actor, about an hour). ``book`` records 6 (about 27 minutes):
+            enough for every expression's test sequence and training pool,
+            while a fresh clone generates, cleans and solves it in well under
+            a minute.
     """
 
     name: str
@@ -63,6 +68,7 @@ class Profile:
     batch: float
     ablation_blendshapes: tuple[str, ...] = BLENDSHAPES
     windows_at_most: bool = False
+    dialogs: int = 14
 
     def scale(self, config: RNNConfig) -> RNNConfig:
         """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
@@ -86,7 +92,7 @@ expression (all 53 markers), the mouth, the eyes and the brows."""
 
 PROFILES: dict[str, Profile] = {
     "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5,
-                    ablation_blendshapes=ABLATION_SUBSET),
+                    ablation_blendshapes=ABLATION_SUBSET, dialogs=6),
     "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0,
                      windows_at_most=True),
 }  # fmt: skip

@@ -168,17 +168,21 @@ class ScannedActor:
             deltas.transpose(1, 0, 3, 2).reshape(3, len(ARKIT_NAMES), -1).copy(),
         )  # fmt: skip
 
-    def positions(self, controls: np.ndarray) -> np.ndarray:
-        """Marker positions ``(T, 55, 3)`` mm, TNOSE at the origin, for controls ``(T, 53)``."""
+    def positions(self, controls: np.ndarray, head_fixed: bool = True) -> np.ndarray:
+        """Marker positions ``(T, 55, 3)`` mm for controls ``(T, 53)``.
+
+        ``head_fixed``: translate each frame so that TNOSE is at the origin, as
+        in ``MOCAP_rotated`` files; otherwise in the model's frame.
+        """
         c = np.asarray(controls, dtype=np.float64)
         if c.ndim != 2 or c.shape[1] != len(ARKIT_NAMES):
             raise ValueError(f"controls must have shape (T, {len(ARKIT_NAMES)}), got {c.shape}")
         out = np.empty((len(c), len(MARKERS), 3))
         for i in range(0, len(c), _CHUNK):  # chunks that stay in cache: several times faster
-            out[i : i + _CHUNK] = self._positions(c[i : i + _CHUNK])
+            out[i : i + _CHUNK] = self._positions(c[i : i + _CHUNK], head_fixed)
         return out
 
-    def _positions(self, c: np.ndarray) -> np.ndarray:
+    def _positions(self, c: np.ndarray, head_fixed: bool) -> np.ndarray:
         # Component-major (3, T, 55) arrays: contiguous rows for the elementwise work.
         n = len(MARKERS)
         a, b, d = ((self.corners[j].T.reshape(-1) + c @ self.corner_deltas[j]).reshape(-1, 3, n)
@@ -191,7 +195,8 @@ class ScannedActor:
                            b[0] * d[1] - b[1] * d[0]])  # fmt: skip
         scale = self.placement.offset * self.placement.sign / np.sqrt((normal**2).sum(axis=0))
         point += normal * scale
-        point -= point[:, :, MARKERS.index("TNOSE"), None]
+        if head_fixed:
+            point -= point[:, :, MARKERS.index("TNOSE"), None]
         return point.transpose(1, 2, 0)
 
     def neutral(self) -> np.ndarray:

@@ -26,6 +26,7 @@ returns its root; sessions are generated only when asked for.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,7 +44,6 @@ from .session import (
     GroundTruth,
     cached_session,
     calibration_weights,
-    generator_fingerprint,
     write_calibration,
     write_ground_truth,
 )
@@ -145,13 +145,16 @@ class ScannedSession:
     @property
     def name(self) -> str:
         """The cache folder's name (format, code and model fingerprints, actor, dialogs, seed)."""
-        from .. import store
+        return f"{name_prefix()}Ses{self.session:02d}{self.gender}-{self.dialogs}d-seed{self.seed}"
 
-        model = store.digest(facekit.ASSET.read_bytes())[:8]
-        return (
-            f"scan-v{SCANNED_FORMAT_VERSION}-{generator_fingerprint()}-{model}-"
-            f"Ses{self.session:02d}{self.gender}-{self.dialogs}d-seed{self.seed}"
-        )
+
+def name_prefix() -> str:
+    """The start of the names of the scanned sessions this code writes (format, code, model)."""
+    from .. import store
+
+    code = store.source_fingerprint(__name__.split(".", 1)[1])[:10]
+    model = store.digest(facekit.ASSET.read_bytes())[:8]
+    return f"scan-v{SCANNED_FORMAT_VERSION}-{code}-{model}-"
 
 
 def generate(root: str | Path, which: ScannedSession = ScannedSession()) -> Path:
@@ -169,6 +172,10 @@ def generate(root: str | Path, which: ScannedSession = ScannedSession()) -> Path
         write_mocap(dialog_dir / "MOCAP_rotated" / f"{plan.name}.txt", mocap, decimals=4)
         write_emo_evaluation(dialog_dir / "EmoEvaluation" / f"{plan.name}.txt", turns)
         write_ground_truth(root / "ground_truth" / f"{plan.name}.npz", truth, who.neutral())
+    (root / "actor.json").write_text(
+        json.dumps({"actor": "scan", "session": s, "gender": g, "dialogs": which.dialogs,
+                    "seed": which.seed}, indent=1) + "\n"
+    )  # fmt: skip
     weights, poses = calibration_weights()
     controls = np.clip(weights @ facekit.thesis_mix_matrix(), 0.0, 1.0)
     rng = _rng(which.seed, s, g, PAPER_DIALOGS, 2)
