@@ -1,4 +1,10 @@
-"""The procedural characters: meshes, blendshape deltas, marker maps and weight checks."""
+"""The characters: meshes, blendshape deltas, marker maps and weight checks.
+
+Most tests run on all four characters. Those that rely on how the procedural
+ones are built (their part names such as ``lid_upper_l``, exact mirror
+symmetry, the split mouth row) run on ``PROCEDURAL`` only; the scanned head
+(``scan``, the ICT Face Model Light) has its own checks at the end.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ import pytest
 
 from retarget_lib import characters
 from retarget_lib.characters import CHARACTERS, Character, load_character, unity_weights
+from retarget_lib.facekit import load_face_model, thesis_mix_matrix
 from retarget_lib.markers import (
     BLENDSHAPE_MARKERS,
     BLENDSHAPES,
@@ -21,11 +28,25 @@ from retarget_lib.markers import (
 B = {name: i for i, name in enumerate(BLENDSHAPES)}
 M = {name: i for i, name in enumerate(FACE_MARKERS)}
 MIRROR = mirror_index()[: len(FACE_MARKERS)]
+PROCEDURAL = ("human", "cartoon", "beast")
+"""The characters built in code; the fourth, ``scan``, is a scanned head."""
+MIRROR_ATOL = {"scan": 0.5}
+"""How far (mm) a vertex may sit from its mirror vertex's reflection; 1e-6 for the others."""
 
 
 @pytest.fixture(scope="module", params=CHARACTERS)
 def ch(request) -> Character:
     return load_character(request.param)
+
+
+@pytest.fixture(scope="module", params=PROCEDURAL)
+def proc(request) -> Character:
+    return load_character(request.param)
+
+
+@pytest.fixture(scope="module")
+def scan() -> Character:
+    return load_character("scan")
 
 
 def one(*names: str, value: float = 1.0) -> np.ndarray:
@@ -39,7 +60,8 @@ def vertex_mirror(c: Character) -> np.ndarray:
     m = c.mirror
     assert m is not None and m.shape == (c.n_vertices,)
     assert np.array_equal(m[m], np.arange(c.n_vertices))  # an involution
-    assert np.allclose(c.vertices[m] * [-1.0, 1.0, 1.0], c.vertices, atol=1e-6)
+    atol = MIRROR_ATOL.get(c.name, 1e-6)
+    assert np.allclose(c.vertices[m] * [-1.0, 1.0, 1.0], c.vertices, atol=atol)
     return m
 
 
@@ -48,7 +70,8 @@ def vertex_mirror(c: Character) -> np.ndarray:
 
 def test_counts_types_and_shapes(ch):
     v, f = ch.vertices, ch.faces
-    assert 3000 <= ch.n_vertices <= 20000
+    # The procedural meshes are kept light; the scan is the model's 20,846 vertices.
+    assert 3000 <= ch.n_vertices <= (20000 if ch.name in PROCEDURAL else 21000)
     assert v.shape == (ch.n_vertices, 3) and v.dtype == np.float64
     assert f.ndim == 2 and f.shape[1] == 3 and len(f) >= 5000
     assert np.issubdtype(f.dtype, np.integer) and f.min() >= 0 and f.max() < len(v)
@@ -65,7 +88,8 @@ def test_counts_types_and_shapes(ch):
 def test_parts_cover_the_mesh(ch):
     idx = np.concatenate(list(ch.parts.values()))
     assert np.array_equal(np.sort(idx), np.arange(ch.n_vertices))
-    for part in ("head", "eyeball", "lid_upper_l", "lid_upper_r", "brow", "mouth_inside"):
+    own = ("lid_upper_l", "lid_upper_r", "brow") if ch.name in PROCEDURAL else ()
+    for part in ("head", "eyeball", "mouth_inside", "teeth_upper", "teeth_lower", *own):
         assert len(ch.parts[part]) > 0, part
 
 
@@ -99,10 +123,12 @@ def test_axes_nose_tip_at_origin_face_towards_minus_y(ch):
     assert head[:, 1].max() > 100.0  # the back of the head is far behind the face
     front = head[(np.abs(head[:, 0]) < 15) & (np.abs(head[:, 2]) < 15)]
     assert front[:, 1].min() > -3.0  # nothing around the nose stands much in front of its tip
-    # +x is the character's left: the left lids and left markers have x > 0.
-    assert np.all(ch.vertices[ch.parts["lid_upper_l"], 0] > 0)
-    assert np.all(ch.vertices[ch.parts["lid_upper_r"], 0] < 0)
+    # +x is the character's left: the left lids (the scan has no lid parts) and markers have x > 0.
+    if ch.name in PROCEDURAL:
+        assert np.all(ch.vertices[ch.parts["lid_upper_l"], 0] > 0)
+        assert np.all(ch.vertices[ch.parts["lid_upper_r"], 0] < 0)
     assert ch.vertices[ch.marker_vertex[M["LLID"]], 0] > 0
+    assert ch.vertices[ch.marker_vertex[M["RLID"]], 0] < 0
 
 
 def test_mesh_is_left_right_symmetric(ch):
@@ -126,7 +152,7 @@ def test_marker_vertices_are_valid_and_distinct(ch):
     assert len(np.unique(mv)) == len(mv)
     head = set(ch.parts["head"].tolist())
     for name, v in zip(FACE_MARKERS, mv, strict=True):
-        if name.endswith("LID"):
+        if name.endswith("LID") and ch.name in PROCEDURAL:  # the scan's lids are head skin
             side = "l" if name == "LLID" else "r"
             assert v in set(ch.parts[f"lid_upper_{side}"].tolist()), name
         else:
@@ -194,8 +220,9 @@ def test_pose_zero_is_neutral_and_pose_is_linear(ch):
     [np.zeros(13), np.zeros((2, 3, 14)), one("smile", value=1.1), one("frown", value=-0.01),
      one("smile", value=np.nan), [[0.5] * 14, [0.5] * 13]],
 )  # fmt: skip
-def test_pose_rejects_bad_weights(bad):
-    c = load_character("human")
+@pytest.mark.parametrize("name", CHARACTERS)
+def test_pose_rejects_bad_weights(name, bad):
+    c = load_character(name)
     with pytest.raises(ValueError):
         c.pose(bad)
     with pytest.raises(ValueError):
@@ -225,7 +252,8 @@ def test_blendshapes_move_the_right_way(ch):
     assert d["mouth_open"][M["Mou7"], 2] < -10.0  # and the lower lip more than enough to read
     assert d["mouth_open"][M["Mou3"], 2] > -2.0  # the upper lip stays
     assert d["left_eye_closed"][M["LLID"], 2] < -5.0  # the lid comes down
-    assert np.abs(d["left_eye_closed"][M["RLID"]]).max() == 0.0
+    # The other lid stays: exactly for the procedural ones, to scan noise for the scan.
+    assert np.abs(d["left_eye_closed"][M["RLID"]]).max() <= (0.0 if ch.name in PROCEDURAL else 0.01)
     assert d["left_brow_up"][M["LBRO2"], 2] > 5.0
     assert d["left_brow_up"][M["RBRO2"], 2] < 0.3 * d["left_brow_up"][M["LBRO2"], 2]
     assert d["mouth_smile"][M["Mou5"], 2] > 3.0 and d["mouth_smile"][M["Mou5"], 0] > 0
@@ -235,7 +263,8 @@ def test_blendshapes_move_the_right_way(ch):
     assert d["angry"][M["LBRO1"], 2] < -2.0  # inner brows pulled down
 
 
-def test_eye_closed_moves_only_that_eyes_lids(ch):
+def test_eye_closed_moves_only_that_eyes_lids(proc):
+    ch = proc
     for side in ("l", "r"):
         name = "left_eye_closed" if side == "l" else "right_eye_closed"
         moved = np.flatnonzero(np.abs(ch.deltas[B[name]]).max(axis=1) > 0)
@@ -246,7 +275,8 @@ def test_eye_closed_moves_only_that_eyes_lids(ch):
         assert len(moved) > 100
 
 
-def test_left_and_right_shapes_mirror_each_other(ch):
+def test_left_and_right_shapes_mirror_each_other(proc):
+    ch = proc
     mirror = vertex_mirror(ch)
     flip = np.array([-1.0, 1.0, 1.0])
     for left, right in (("left_eye_closed", "right_eye_closed"),
@@ -270,7 +300,8 @@ def _eye_weights(rng: np.random.Generator) -> np.ndarray:
     return np.concatenate([rand, grid])
 
 
-def test_lids_never_dip_into_the_eyeball(ch):
+def test_lids_never_dip_into_the_eyeball(proc):
+    ch = proc
     w = _eye_weights(np.random.default_rng(5))
     ball = ch.vertices[ch.parts["eyeball"]]
     left = ball[ball[:, 0] > 0]
@@ -288,8 +319,9 @@ def _front_column(pos: np.ndarray, centre: np.ndarray) -> np.ndarray:
     return pos[(np.abs(pos[:, 0] - centre[0]) < 2.0) & (pos[:, 1] < centre[1] - 2.0)]
 
 
-def test_upper_lid_comes_down_past_the_lower_lid(ch):
+def test_upper_lid_comes_down_past_the_lower_lid(proc):
     """Open at rest; at eye_closed = 1 the upper lid's edge reaches the lower lid's edge."""
+    ch = proc
     up, low = ch.parts["lid_upper_l"], ch.parts["lid_lower_l"]
     ball = ch.vertices[ch.parts["eyeball"]]
     left = ball[ball[:, 0] > 0]
@@ -304,7 +336,8 @@ def test_upper_lid_comes_down_past_the_lower_lid(ch):
             assert upper_edge <= lower_edge + 1e-6
 
 
-def test_lips_never_cross(ch):
+def test_lips_never_cross(proc):
+    ch = proc
     head = ch.parts["head"]
     pos = ch.vertices[head]
     key = np.round(pos, 9)
@@ -359,3 +392,92 @@ def test_character_validates_its_arrays():
     with pytest.raises(ValueError, match="colours"):
         Character(c.name, c.vertices, c.faces, c.deltas, c.colours[:, :3], c.marker_vertex)
     assert "cartoon" in repr(c) and str(c.n_vertices) in repr(c)
+
+
+# ------------------------------------------------------------------ the scanned head
+
+
+def test_scan_is_the_generic_ict_head_with_the_thesis_mix(scan):
+    model = load_face_model()
+    assert np.array_equal(scan.vertices, model.neutral)  # no identity
+    assert np.array_equal(scan.faces, model.triangles)  # already wound outwards, not flipped
+    mix = thesis_mix_matrix()
+    want = np.einsum("kc,cvj->kvj", mix, model.expression_deltas)
+    assert np.allclose(scan.deltas, want, atol=1e-9)
+    k = B["mouth_open"]
+    assert np.allclose(scan.deltas[k], np.tensordot(mix[k], model.expression_deltas, 1))
+    assert scan.shading == "soft" and "ICT Face Model Light" in scan.description
+    assert "MIT" in scan.description
+    for arr in (scan.vertices, scan.deltas, scan.colours, scan.marker_vertex, scan.frame):
+        assert not arr.flags.writeable
+
+
+def test_scan_faces_point_outwards(scan):
+    face = np.zeros(scan.n_vertices, bool)
+    face[load_face_model().region("face")] = True
+    tri = scan.vertices[scan.faces[face[scan.faces].all(axis=1)]]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    out = np.einsum("ij,ij->i", normal, tri.mean(axis=1) - [0.0, 90.0, 10.0]) > 0
+    assert out.mean() > 0.75
+
+
+def test_scan_marker_vertices_sit_on_the_face_at_the_marker_feet(scan):
+    from retarget_lib.synth.scan import place_markers
+
+    model = load_face_model()
+    feet = place_markers(model, model.neutral).on_skin(model, model.neutral)[: len(FACE_MARKERS)]
+    assert np.all(np.isin(scan.marker_vertex, model.region("face")))
+    gap = np.linalg.norm(scan.vertices[scan.marker_vertex] - feet, axis=1)
+    assert gap.max() < 3.0, dict(zip(FACE_MARKERS, gap.round(2), strict=True))
+
+
+def test_scan_left_eye_closed_moves_the_left_lid_only(scan):
+    d = scan.deltas[B["left_eye_closed"]]
+    assert d[scan.marker_vertex[M["LLID"]], 2] < -5.0  # several mm down
+    assert np.abs(d[scan.marker_vertex[M["RLID"]]]).max() < 0.05  # barely at all
+    moved = np.linalg.norm(d, axis=1) > 0.1  # scanned shapes carry sub-0.1 mm noise elsewhere
+    assert moved.sum() > 100 and np.all(scan.vertices[moved, 0] > 0)
+
+
+def test_scan_mouth_open_drops_the_chin(scan):
+    d = scan.marker_deltas()[B["mouth_open"]]
+    for name in ("CH1", "CH2", "CH3"):
+        assert d[M[name], 2] < -10.0, name
+    assert d[M["CH2"], 2] < d[M["Mou3"], 2] - 10.0  # the jaw, not the upper lip
+
+
+def test_scan_left_and_right_shapes_nearly_mirror_each_other(scan):
+    """Scanned shapes are not exactly symmetric: within 5 % (root-mean-square) of their size."""
+    mirror = vertex_mirror(scan)
+    flip = np.array([-1.0, 1.0, 1.0])
+
+    def rel(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+    for left, right in (("left_eye_closed", "right_eye_closed"),
+                        ("left_eye_squint", "right_eye_squint"),
+                        ("left_brow_up", "right_brow_up")):  # fmt: skip
+        assert rel(scan.deltas[B[right]][mirror], scan.deltas[B[left]] * flip) < 0.05, left
+    for sym in ("smile", "mouth_open", "mouth_narrow", "angry"):
+        assert rel(scan.deltas[B[sym]][mirror], scan.deltas[B[sym]] * flip) < 0.05, sym
+
+
+def test_scan_colours(scan):
+    model = load_face_model()
+    rgb = scan.colours[:, :3].astype(int)
+    skin = rgb[model.region("face", "head_and_neck")]
+    assert len(np.unique(skin, axis=0)) == 1  # one plain skin tone
+    r, g, b = skin[0]
+    assert r > g > b > 100
+    mouth = rgb[model.region("mouth_socket")]
+    assert np.all((mouth[:, 0] > 2 * mouth[:, 1]) & (mouth.max(axis=1) < 140))  # dark red
+    assert np.all(rgb[model.region("teeth")].min(axis=1) > 200)  # off-white
+    for eye in ("eyeball_left", "eyeball_right"):
+        idx = model.region(eye)
+        p = scan.vertices[idx]
+        centre = 0.5 * (p.min(axis=0) + p.max(axis=0))
+        front = idx[np.argmin(p[:, 1])]  # the front of the cornea
+        back = idx[np.argmax(p[:, 1])]
+        assert rgb[front].max() < 60 and rgb[back].min() > 200, eye
+        side = idx[np.argmax(np.abs(p[:, 0] - centre[0]))]
+        assert rgb[side].min() > 200  # white at the side

@@ -12,6 +12,7 @@ from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
 from retarget_lib import data, diagrams
 from retarget_lib.iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
+from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS
 
 
 def test_retarget_data_points_at_a_release(tmp_path, monkeypatch):
@@ -46,3 +47,79 @@ def test_pipeline_figure_has_every_step_and_edge():
     texts = " ".join(t.get_text() for t in ax.texts)
     for section in ("§4.1", "§4.2", "§5.1", "§5.2", "§5.3", "§6.1", "§6.2"):
         assert section in texts
+
+
+def test_retarget_actor_names_a_known_actor(monkeypatch):
+    monkeypatch.delenv(data.ENV_ACTOR, raising=False)
+    assert data.actor() == "procedural"
+    monkeypatch.setenv(data.ENV_ACTOR, "scan")
+    assert data.actor() == "scan"
+    monkeypatch.setenv(data.ENV_ACTOR, "puppet")
+    with pytest.raises(
+        ValueError, match=r"RETARGET_ACTOR='puppet': expected one of \('procedural', 'scan'\)"
+    ):
+        data.actor()
+
+
+@pytest.fixture(scope="module")
+def scanned_root(tmp_path_factory):
+    from retarget_lib.synth import scanned
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(scanned, "DIALOG_S", (40.0, 45.0))
+    try:
+        return scanned.generate(tmp_path_factory.mktemp("scan"), scanned.ScannedSession(dialogs=2))
+    finally:
+        mp.undo()
+
+
+def test_rigs_of_a_scanned_session(scanned_root):
+    from retarget_lib.characters import load_character
+    from retarget_lib.iemocap import open_session
+
+    session = open_session(scanned_root, sessions=(1,))
+    assert data.is_scanned(scanned_root) and data.is_synthetic(scanned_root)
+    calibration = data.calibration_rig(session)
+    thesis_way = data.character_rig(session)
+    assert data.book_rig(session).deltas.tobytes() == thesis_way.deltas.tobytes()
+    # the character rig: the scan character's marker displacements, scaled to her face
+    scan = load_character("scan")
+    ratio = thesis_way.deltas / np.where(scan.marker_deltas() == 0, np.nan, scan.marker_deltas())
+    assert np.nanstd(ratio) < 1e-9 and 0.8 < np.nanmean(ratio) < 1.25
+    # the calibration rig measures her own shapes: blinking moves her lid about as far in both
+    i, lid = BLENDSHAPES.index("left_eye_closed"), FACE_MARKERS.index("LLID")
+    assert abs(calibration.deltas[i, lid, 2] - thesis_way.deltas[i, lid, 2]) < 4.0
+
+
+def test_session_statistics_measure_a_session(scanned_root):
+    from retarget_lib import difficulty
+    from retarget_lib.iemocap import open_session
+    from retarget_lib.synth import load_ground_truth
+
+    session = open_session(scanned_root, sessions=(1,))
+    rig = data.calibration_rig(session)
+    st = difficulty.session_statistics(session, rig)
+    turns = [t for d in session for t in d.turns]
+    assert st.dialogs == 2 and st.turns == len(turns)
+    assert st.minutes == pytest.approx(sum(len(d.mocap) for d in session) / 120 / 60)
+    assert sum(st.label_shares.values()) == pytest.approx(1.0)
+    assert st.turn_max_s == pytest.approx(max(t.end - t.start for t in turns))
+    assert 0.5 < st.explained < 1.0 and st.residual_mm > 0.1
+    assert 0 < st.zero_share < 1 and 0 <= st.jump_still < st.jump_moving < 1
+    # the session keeps the 53 control curves beside the 14 weights
+    truth = load_ground_truth(scanned_root, session.dialogs[0].name)
+    assert truth.controls is not None and truth.controls.shape[1] == 53
+
+
+def test_session_statistics_need_labels(tmp_path):
+    from retarget_lib import difficulty
+    from retarget_lib.iemocap import open_session
+    from retarget_lib.rig import Rig
+
+    d = tmp_path / "Session1" / "dialog" / "MOCAP_rotated"
+    write_mocap(
+        d / "Ses01F_impro01.txt", Mocap(np.arange(1, 4), np.arange(3) / 120, np.zeros((3, 55, 3)))
+    )
+    session = open_session(tmp_path, sessions=(1,))
+    with pytest.raises(ValueError, match=r"no dialog of .* has a label file"):
+        difficulty.session_statistics(session, Rig(np.zeros((53, 3)), np.zeros((14, 53, 3))))

@@ -9,11 +9,16 @@ from __future__ import annotations
 
 import os
 
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
 from retarget_lib import render
-from retarget_lib.characters import load_character
+from retarget_lib.characters import CHARACTERS, load_character
 from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS, MARKERS, neutral_layout
 
 B = {name: i for i, name in enumerate(BLENDSHAPES)}
@@ -57,9 +62,7 @@ def changed(a: np.ndarray, b: np.ndarray, box) -> float:
 def neutral():
     if not HAVE_GL:
         pytest.skip("no offscreen OpenGL on this machine")
-    return {
-        name: render.render_character(name, None, SIZE) for name in ("human", "cartoon", "beast")
-    }
+    return {name: render.render_character(name, None, SIZE) for name in CHARACTERS}
 
 
 # ------------------------------------------------------------------ single frames
@@ -71,7 +74,7 @@ def test_platform_was_chosen_before_opengl_loaded(neutral):
 
 
 @needs_gl
-@pytest.mark.parametrize("name", ["human", "cartoon", "beast"])
+@pytest.mark.parametrize("name", CHARACTERS)
 def test_render_shape_dtype_and_content(name, neutral):
     img = neutral[name]
     assert img.shape == (SIZE[1], SIZE[0], 3) and img.dtype == np.uint8
@@ -96,7 +99,7 @@ def test_same_input_same_pixels(neutral):
 
 
 @needs_gl
-@pytest.mark.parametrize("name", ["human", "cartoon", "beast"])
+@pytest.mark.parametrize("name", CHARACTERS)
 def test_closing_an_eye_changes_that_eye_only(name, neutral):
     c = load_character(name)
     eye_l = box_around(c, ["LLID", "LC8", "LC3"], pad=4)
@@ -119,7 +122,7 @@ def test_closing_an_eye_changes_that_eye_only(name, neutral):
 
 
 @needs_gl
-@pytest.mark.parametrize("name", ["human", "cartoon", "beast"])
+@pytest.mark.parametrize("name", CHARACTERS)
 def test_opening_the_mouth_changes_the_mouth_region(name, neutral):
     c = load_character(name)
     w = one("mouth_open")
@@ -361,3 +364,30 @@ def test_clip_accepts_raw_predictions():
     raw[B["frown"]] = -0.2
     img = render.render_character("human", raw, SIZE, clip=True)
     assert np.array_equal(img, render.render_character("human", one("smile"), SIZE))
+
+
+@needs_gl
+def test_a_scanned_actor_wears_her_markers_on_her_own_head():
+    from retarget_lib.characters import scanned_head
+    from retarget_lib.plotting import plot_on_render
+    from retarget_lib.synth import scan
+
+    actor = scan.actor(1, "F")
+    head = scanned_head(actor.identity)
+    generic = load_character("scan")
+    assert head.mirror is None and head.faces is generic.faces
+    assert np.abs(head.vertices - generic.vertices).max() > 1.0  # her own face, not the generic one
+    image = render.render_character(head, None, SIZE)
+    uv = render.project_points(head, actor.neutral()[: len(FACE_MARKERS)], SIZE)
+    rows, cols = np.round(uv[:, 1]).astype(int), np.round(uv[:, 0]).astype(int)
+    inside = (rows >= 0) & (rows < SIZE[1]) & (cols >= 0) & (cols < SIZE[0])
+    assert inside.all()
+    background = np.array(render.DEFAULT_BACKGROUND)
+    on_face = np.abs(image[rows, cols].astype(int) - background).sum(axis=1) > 30
+    assert on_face.mean() > 0.95  # every face marker projects onto the rendered head
+    fig, ax = plt.subplots()
+    plot_on_render(head, actor.neutral(), ax=ax, size=SIZE, title="placed")
+    assert (
+        len(ax.collections[0].get_offsets()) == len(actor.neutral()) and ax.get_title() == "placed"
+    )
+    plt.close(fig)

@@ -38,6 +38,8 @@ if TYPE_CHECKING:
     from mpl_toolkits.mplot3d.art3d import Line3D, Text3D
     from mpl_toolkits.mplot3d.axes3d import Axes3D
 
+    from .characters import Character
+
 View = Literal["front", "side", "3d"]
 
 OTHER_COLOUR = "grey"
@@ -313,6 +315,38 @@ def plot_face(
     face = FaceArtists(ax, names, view, labels=labels, markersize=markersize, legend=legend)
     face.set_frame(frame)
     face.set_limits(frame)
+    if title is not None:
+        ax.set_title(title, fontsize=_SMALL + 2)
+    return ax
+
+
+def plot_on_render(
+    character: Character,
+    frame: np.ndarray,
+    ax: Axes | None = None,
+    *,
+    title: str | None = None,
+    size: tuple[int, int] = (512, 512),
+    markersize: float = 4.0,
+) -> Axes:
+    """Draw markers ``(M, 3)`` (mm, the character's frame) over a front render of ``character``.
+
+    Markers are coloured by Figure 1 group; the render is
+    :func:`retarget_lib.render.render_character` at neutral.
+    """
+    from .render import project_points, render_character
+
+    frame = np.asarray(frame, dtype=float)
+    if frame.ndim != 2 or frame.shape[1] != 3:
+        raise ValueError(f"frame must have shape (M, 3), not {frame.shape}")
+    names = _default_names(frame.shape[0], None)
+    if ax is None:
+        ax = _new_axes((4.0, 4.0))
+    ax.imshow(render_character(character, size=size, background=(1.0, 1.0, 1.0)))
+    px = project_points(character, frame, size)
+    ax.scatter(px[:, 0], px[:, 1], s=markersize**2, c=marker_colours(names), edgecolors="black",
+               linewidths=0.4, zorder=3)  # fmt: skip
+    ax.set_axis_off()
     if title is not None:
         ax.set_title(title, fontsize=_SMALL + 2)
     return ax

@@ -1,19 +1,27 @@
-"""Three procedural blendshape characters to retarget onto: ``human``, ``cartoon``, ``beast``.
+"""Four blendshape characters to retarget onto: ``human``, ``cartoon``, ``beast`` and ``scan``.
 
 The thesis drove three Unity characters (a female human, a cartoon made with an
-"anime head" slider, and a beast) with its 14 blendshape weights. These are
-stand-ins built in code from numpy and trimesh, with no asset files, so the
-book can show the same comparisons. They are stylised, not realistic: what
-matters is that at 256-512 px one can tell which eye is closed, whether the
-mouth is open, smiling or frowning, and whether the brows are up.
+"anime head" slider, and a beast) with its 14 blendshape weights. The first
+three here are procedural stand-ins built in code from numpy and trimesh, with
+no asset files, so the book can show the same comparisons. They are stylised,
+not realistic: what matters is that at 256-512 px one can tell which eye is
+closed, whether the mouth is open, smiling or frowning, and whether the brows
+are up.
+
+The fourth, ``scan``, is scanned, not procedural: the generic head of the ICT
+Face Model Light (:mod:`retarget_lib.facekit`, MIT licence) with the thesis's
+14 shapes mixed from the model's 53 ARKit-style controls
+(:data:`retarget_lib.facekit.THESIS_MIX`) and its markers where the scanned
+actors wear theirs (:mod:`retarget_lib.characters._scan`). It is about 20,800
+vertices, left/right symmetric at neutral but not exactly in its expressions.
 
 Conventions (the same as the motion-capture data, so markers and meshes can be
 drawn side by side):
 
 * Axes: +x to the character's **left**, +y **backwards** into the head, +z up;
-  units are millimetres (roughly: the human is actor-sized, the others are
-  about the same size); the tip of the nose is at the origin. The face looks
-  towards -y, so a front camera sits at negative y looking along +y.
+  units are millimetres (roughly: the human and the scan are actor-sized, the
+  others are about the same size); the tip of the nose is at the origin. The
+  face looks towards -y, so a front camera sits at negative y looking along +y.
 * Blendshapes are per-vertex **deltas**, displacements added to the neutral:
   ``pose(w) = vertices + w @ deltas`` with ``w`` the 14 weights in
   ``markers.BLENDSHAPES`` order, each in [0, 1].
@@ -32,7 +40,7 @@ Example::
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cache
 from types import MappingProxyType
@@ -54,10 +62,11 @@ __all__ = [
     "check_weights",
     "driver_mix",
     "load_character",
+    "scanned_head",
     "unity_weights",
 ]
 
-CHARACTERS: tuple[str, ...] = ("human", "cartoon", "beast")
+CHARACTERS: tuple[str, ...] = ("human", "cartoon", "beast", "scan")
 """The names :func:`load_character` accepts, in the order the book shows them."""
 
 UNITY_SCALE = 100.0
@@ -101,7 +110,7 @@ class Character:
     """A blendshape character: neutral mesh, 14 deltas, colours and a marker map.
 
     Attributes:
-        name: ``"human"``, ``"cartoon"`` or ``"beast"`` (or your own).
+        name: ``"human"``, ``"cartoon"``, ``"beast"``, ``"scan"`` (or your own).
         vertices: (V, 3) float neutral positions, mm, mocap axes (see the module).
         faces: (F, 3) int triangles, counter-clockwise seen from outside.
         deltas: (14, V, 3) float displacement of every vertex at weight 1.
@@ -109,7 +118,8 @@ class Character:
         marker_vertex: (53,) int vertex of each face marker, ``FACE_MARKERS`` order.
         parts: part name -> vertex indices (``"head"``, ``"eyeball"``, ``"lid_upper_l"``...).
         mirror: (V,) int index of each vertex's mirror image across x = 0 (the
-            meshes are left/right symmetric), or ``None`` if unknown.
+            meshes are left/right symmetric: exactly the procedural ones, the
+            scan's neutral to 0.05 mm), or ``None`` if unknown.
         frame: (2, 3) corners of the box a front camera should frame.
         shading: ``"soft"`` or ``"toon"``, a hint for renderers.
         description: one line for people.
@@ -224,7 +234,18 @@ def _from_design(design: _designs.Design) -> Character:
     )
 
 
-_FACTORIES = {"human": _designs.human, "cartoon": _designs.cartoon, "beast": _designs.beast}
+def _scan() -> Character:
+    from ._scan import scan  # imports this module's Character, so only when asked for
+
+    return scan()
+
+
+_FACTORIES: dict[str, Callable[[], Character]] = {
+    "human": lambda: _from_design(_designs.human()),
+    "cartoon": lambda: _from_design(_designs.cartoon()),
+    "beast": lambda: _from_design(_designs.beast()),
+    "scan": _scan,
+}
 
 
 @cache
@@ -234,9 +255,16 @@ def load_character(name: str) -> Character:
         factory = _FACTORIES[name]
     except KeyError:
         raise ValueError(f"unknown character {name!r}; choose one of {CHARACTERS}") from None
-    return _from_design(factory())
+    return factory()
 
 
 def driver_mix() -> dict[str, dict[str, float]]:
     """Each blendshape's mix of drivers (for documentation and tests)."""
     return {k: dict(v) for k, v in MIX.items()}
+
+
+def scanned_head(identity: np.ndarray, name: str = "scanned actor") -> Character:
+    """The ``scan`` character with the head of an identity (see :func:`._scan.scanned_head`)."""
+    from ._scan import scanned_head as build_head
+
+    return build_head(identity, name)
