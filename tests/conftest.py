@@ -1,4 +1,8 @@
-"""Shared test set-up: no test reads or writes the repository's results store."""
+"""Shared test set-up: no test reads or writes the repository's results store.
+
+Unit tests run on the procedural actor (``RETARGET_ACTOR=procedural``), whose
+session is quicker to build; a test that needs the scanned one says so.
+"""
 
 from __future__ import annotations
 
@@ -10,3 +14,4 @@ def _no_results_store(tmp_path_factory, monkeypatch):
     """Point the results store at an empty folder and switch recording off for every test."""
     monkeypatch.setenv("RETARGET_RESULTS", str(tmp_path_factory.mktemp("store")))
     monkeypatch.delenv("RETARGET_RECORD", raising=False)
+    monkeypatch.setenv("RETARGET_ACTOR", "procedural")

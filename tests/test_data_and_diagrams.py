@@ -51,9 +51,9 @@ def test_pipeline_figure_has_every_step_and_edge():
 
 def test_retarget_actor_names_a_known_actor(monkeypatch):
     monkeypatch.delenv(data.ENV_ACTOR, raising=False)
-    assert data.actor() == "procedural"
-    monkeypatch.setenv(data.ENV_ACTOR, "scan")
     assert data.actor() == "scan"
+    monkeypatch.setenv(data.ENV_ACTOR, "procedural")
+    assert data.actor() == "procedural"
     monkeypatch.setenv(data.ENV_ACTOR, "puppet")
     with pytest.raises(
         ValueError, match=r"RETARGET_ACTOR='puppet': expected one of \('procedural', 'scan'\)"

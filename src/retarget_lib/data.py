@@ -5,12 +5,13 @@ Set ``RETARGET_DATA`` to the folder of a release (the one holding
 and every chapter uses a synthetic session, generated on first use; which
 actor, ``RETARGET_ACTOR`` says:
 
-* ``procedural`` (the default for now): the hand-made face of
-  :func:`retarget_lib.synth.default_session`, moved by the 14 blendshapes;
-* ``scan``: Session 1's female scanned actor
+* ``scan`` (the default): Session 1's female scanned actor
   (:func:`retarget_lib.synth.scanned.scanned_session`), moved by 53
   ARKit-style controls, with as many dialogs as the profile records
-  (:attr:`retarget_lib.profiles.Profile.dialogs`).
+  (:attr:`retarget_lib.profiles.Profile.dialogs`);
+* ``procedural``: the hand-made face of
+  :func:`retarget_lib.synth.default_session`, moved by the 14 blendshapes
+  (a comparison, and the fast data of the unit tests).
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ ACTORS = ("procedural", "scan")
 
 
 def actor() -> str:
-    """The synthetic actor ``RETARGET_ACTOR`` names (default ``procedural``)."""
-    chosen = os.environ.get(ENV_ACTOR) or "procedural"
+    """The synthetic actor ``RETARGET_ACTOR`` names (default ``scan``)."""
+    chosen = os.environ.get(ENV_ACTOR) or "scan"
     if chosen not in ACTORS:
         raise ValueError(f"{ENV_ACTOR}={chosen!r}: expected one of {ACTORS}")
     return chosen
