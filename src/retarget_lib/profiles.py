@@ -50,9 +50,9 @@ class Profile:
         windows_at_most: take every window of an expression whose pool
             holds fewer than ``windows_per_expression`` (with a warning that
             names it) instead of stopping with an error. ``paper`` needs it
-            on the synthetic session, which is shorter than the thesis's
-            IEMOCAP session: its pools of 11-frame angry and neutral
-            windows hold 19 479 and 19 707, not 20 000.
+            on the synthetic sessions: with IEMOCAP's label shares, the
+            rarer expressions (angry and happy) of one actor's hour hold
+            fewer than 20 000 distinct 11-frame windows.
         dialogs: how many dialogs the scanned actor records (IEMOCAP has 14
             per actor, about an hour). ``book`` records 6 (about 27 minutes):
             enough for every expression's test sequence and training pool,
