@@ -1,4 +1,4 @@
-"""Benchmark: rendering the three characters offscreen at 512 x 512.
+"""Benchmark: rendering the four characters offscreen at 512 x 512.
 
 Target: ``render.render_sequence`` draws one character at 20 frames per second
 or more at 512 x 512. Baseline: the naive way, a new pyrender ``Scene`` and
@@ -42,7 +42,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     chars = {name: load_character(name) for name in CHARACTERS}
-    print(f"load 3 characters: {time.perf_counter() - t0:.2f} s")
+    print(f"load {len(chars)} characters: {time.perf_counter() - t0:.2f} s")
     render.check((16, 16))
     print(f"platform: {os.environ['PYOPENGL_PLATFORM']}")
 
