@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes.util
 import subprocess
 import sys
 
@@ -46,7 +47,7 @@ def test_each_available_platform_renders(platform):
 
 def test_missing_library_names_the_debian_package(monkeypatch):
     monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
-    monkeypatch.setattr(render.ctypes.util, "find_library", lambda name: None)
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
     with pytest.raises(render.RenderUnavailableError, match="libosmesa6"):
         render.select_platform()
     with pytest.raises(render.RenderUnavailableError, match="libegl1"):

@@ -200,9 +200,9 @@ def test_one_renderer_per_character_and_size():
     for _ in range(3):
         render.render_character("human", None, SIZE)
     render.render_sequence("human", np.zeros((2, 14)), SIZE)
-    assert len(render._STAGES) == 1
+    assert len(render.scene._STAGES) == 1
     render.render_character("human", None, (64, 64))
-    assert len(render._STAGES) == 2
+    assert len(render.scene._STAGES) == 2
 
 
 # ------------------------------------------------------------------ markers and Figure 1
@@ -254,7 +254,7 @@ def test_figure1_layout():
     assert fig3.shape[0] - fig1.shape[0] > 2 * size[1]  # one row per character (and a title)
     assert fig3.shape[0] > 3 * size[1]
     # Method A's tile is the character render, the middle tile the markers.
-    lay = render._Layout(1, *size)
+    lay = render.figure._Layout(1, *size)
     y, x = lay.cell(0, 0)
     assert np.array_equal(fig1[y : y + size[1], x : x + size[0]],
                           render.render_character("human", wa, size))  # fmt: skip

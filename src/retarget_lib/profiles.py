@@ -50,9 +50,9 @@ class Profile:
         windows_at_most: take every window of an expression whose pool
             holds fewer than ``windows_per_expression`` (with a warning that
             names it) instead of stopping with an error. ``paper`` needs it
-            on the synthetic sessions: with IEMOCAP's label shares, the
-            rarer expressions (angry and happy) of one actor's hour hold
-            fewer than 20 000 distinct 11-frame windows.
+            on the synthetic sessions: with IEMOCAP's label shares, an
+            actor's rarest expression in an hour (for Session 1's woman,
+            happy) holds fewer than 20 000 distinct 11-frame windows.
         dialogs: how many dialogs the scanned actor records (IEMOCAP has 14
             per actor, about an hour). ``book`` records 6 (about 27 minutes):
             enough for every expression's test sequence and training pool,
