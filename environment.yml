@@ -43,6 +43,7 @@ dependencies:
       - pyglet>=1.5,<2
       - six>=1.16
       - tqdm>=4.66
+      - ezc3d>=1.5
       # [project.optional-dependencies] book
       - jupyter-book>=1.0.4,<2
       - sphinx-exercise>=1.0
@@ -56,3 +57,5 @@ dependencies:
       - ruff>=0.6
       - mypy>=1.10
       - playwright>=1.45
+      - c3d>=0.5
+      - pygltflib>=1.16

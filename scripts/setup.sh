@@ -21,7 +21,9 @@
 #  6. Smoke tests: one frame rendered offscreen (saying which platform did it),
 #     and which LSTM kernel runs ("c" compiled, or "torch").
 #  7. With --browser (scripts/test.sh passes it): Debian's chromium, which the
-#     browser test drives through Playwright, installed through apt when missing.
+#     browser test drives through Playwright, installed through apt when missing;
+#     and, where npm is found, the Khronos glTF validator (into .venv/node) that
+#     the tests of the retarget command run on the .glb files it writes.
 set -euo pipefail
 BROWSER=0
 [ "${1:-}" = "--browser" ] && BROWSER=1
@@ -121,8 +123,17 @@ fi
 "$VENV/bin/python" -m retarget_lib.render --check >&2
 "$VENV/bin/python" -c 'from retarget_lib.rnn import kernel; print(f"[setup] LSTM steps: {kernel.name()}")' >&2
 
-# --- 7. Chromium for the browser test -------------------------------------------
+# --- 7. Chromium for the browser test, and the Khronos glTF validator ------------
 if [ "$BROWSER" -eq 1 ] && [ -z "${RETARGET_CHROMIUM:-}" ] && ! command -v chromium >/dev/null 2>&1; then
     say "installing Debian's chromium for the browser test (tests/browser)"
     apt_install chromium || say "could not run apt-get as root: install chromium (sudo apt-get install chromium) or set RETARGET_CHROMIUM"
+fi
+if [ "$BROWSER" -eq 1 ] && [ ! -f "$VENV/node/node_modules/gltf-validator/package.json" ]; then
+    if command -v npm >/dev/null 2>&1; then
+        say "installing the Khronos glTF validator from npm for the tests of the retarget command"
+        timeout 300 npm install --silent --no-audit --no-fund --prefix "$VENV/node" gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1 \
+            || say "npm could not install gltf-validator; the .glb tests check with pygltflib and trimesh only"
+    else
+        say "no npm: the .glb tests check with pygltflib and trimesh only (Debian: apt-get install npm)"
+    fi
 fi

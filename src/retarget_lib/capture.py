@@ -1,0 +1,379 @@
+"""Reading someone's own facial capture: C3D, TRC, CSV or IEMOCAP text, into IEMOCAP's 55 markers.
+
+:func:`read_capture` opens a file by its extension and returns a
+:class:`~retarget_lib.iemocap.Mocap` in the library's conventions: the 55
+markers of :data:`retarget_lib.markers.MARKERS` in millimetres, in the order
+of a ``MOCAP_rotated`` file.
+
+* ``.txt``: IEMOCAP's ``MOCAP_rotated`` text (:func:`retarget_lib.iemocap.read_mocap`);
+* ``.c3d``: the standard binary file of optical capture, read with ``ezc3d``
+  (units from ``POINT:UNITS``, rate from ``POINT:RATE``);
+* ``.trc``: Motion Analysis's tab-separated text (units and rate from its header);
+* ``.csv``: a header ``frame,time,<name>_x,<name>_y,<name>_z,...`` (or
+  ``<name>:X`` style), one row per frame; units must be given.
+
+Other marker sets come in through a mapping (:func:`read_mapping`, JSON or
+TOML: their names to IEMOCAP's), and names are matched with IEMOCAP's
+spelling variants. Units (mm, cm, m) come from the file or ``units=``; a face
+whose size is not a face's in millimetres (a unit mismatch) is an error.
+Every error is a :class:`CaptureError` naming the file and, where it can, the
+line, the frame or the marker.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import struct
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .iemocap import Mocap, read_mocap
+from .markers import FACE_MARKERS, HEAD_MARKERS, MARKERS, UnknownMarkerError, canonical_name
+
+UNITS_MM: dict[str, float] = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+"""Millimetres per unit, for the units a capture may use."""
+
+FORMATS = (".txt", ".c3d", ".trc", ".csv")
+"""The extensions :func:`read_capture` reads."""
+
+FACE_SIZE_MM = (25.0, 200.0)
+"""Range of a face's size (root-mean-square distance of the 53 face markers from their centroid, mm)
+within which a capture counts as being in millimetres; an adult face measures about 50 to 70."""
+
+
+class CaptureError(ValueError):
+    """A capture file that cannot be read as a face: names the file, and the line, frame or marker."""
+
+
+def read_mapping(path: str | Path) -> dict[str, str]:
+    """A marker mapping from a JSON or TOML file: ``{their name: IEMOCAP name}``.
+
+    In TOML the pairs may sit at the top level or under a ``[markers]`` table.
+    Every IEMOCAP name must be one of the 55 (in any spelling variant) and
+    name at most one of theirs.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise CaptureError(f"{path}: cannot read the marker mapping ({e.strerror})") from None
+    try:
+        raw = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        raise CaptureError(f"{path}: not a valid {path.suffix[1:].upper()} mapping: {e}") from None
+    if isinstance(raw, dict) and isinstance(raw.get("markers"), dict):
+        raw = raw["markers"]
+    if not isinstance(raw, dict) or not all(isinstance(v, str) for v in raw.values()):
+        raise CaptureError(f"{path}: a mapping is a table of 'their name' = 'IEMOCAP name' strings")
+    out: dict[str, str] = {}
+    used: dict[str, str] = {}
+    for theirs, ours in raw.items():
+        try:
+            name = canonical_name(ours)
+        except UnknownMarkerError:
+            raise CaptureError(
+                f"{path}: {theirs!r} maps to {ours!r}, which is not an IEMOCAP marker "
+                f"(expected one of {', '.join(MARKERS)})"
+            ) from None
+        if name in used:
+            raise CaptureError(f"{path}: {used[name]!r} and {theirs!r} both map to {name}")
+        used[name] = theirs
+        out[str(theirs).strip()] = name
+    return out
+
+
+def _to_iemocap(
+    path: Path, names: list[str], xyz: np.ndarray, mapping: Mapping[str, str] | None
+) -> np.ndarray:
+    """Reorder ``xyz (T, M, 3)`` of markers ``names`` into the 55 of ``MARKERS`` (NaN where absent)."""
+    index: dict[str, int] = {}
+    for k, raw in enumerate(names):
+        name = raw.strip()
+        if ":" in name:  # C3D and TRC often prefix a subject: "Actor:LBRO1"
+            name = name.rsplit(":", 1)[1]
+        if mapping is not None:
+            if name not in mapping:
+                continue
+            ours = mapping[name]
+        else:
+            try:
+                ours = canonical_name(name)
+            except UnknownMarkerError:
+                continue
+        if ours in index:
+            raise CaptureError(
+                f"{path}: marker {ours} appears twice ({names[index[ours]]!r} and {raw!r})"
+            )
+        index[ours] = k
+    missing = [m for m in FACE_MARKERS if m not in index]
+    if missing:
+        hint = "; give a mapping of your names to IEMOCAP's (--mapping)" if mapping is None else ""
+        raise CaptureError(
+            f"{path}: {len(missing)} of the 53 IEMOCAP face markers are missing: "
+            f"{', '.join(missing)} (the file has {', '.join(n.strip() for n in names) or 'no markers'}){hint}"
+        )
+    if mapping is not None:
+        unknown = sorted(set(mapping) - {n.strip().rsplit(":", 1)[-1] for n in names})
+        if unknown:
+            raise CaptureError(
+                f"{path}: the mapping names markers the file does not have: {', '.join(unknown)}"
+            )
+    out = np.full((len(xyz), len(MARKERS), 3), np.nan)
+    for name, k in index.items():
+        out[:, MARKERS.index(name)] = xyz[:, k]
+    return out
+
+
+def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
+    import ezc3d
+
+    try:
+        c = ezc3d.c3d(str(path))
+    except Exception as e:  # ezc3d raises plain RuntimeErrors (or IOError) for a damaged file
+        raise CaptureError(f"{path}: not a readable C3D file ({e})") from None
+    point = c["parameters"]["POINT"]
+    names = [str(n) for n in point["LABELS"]["value"]]
+    data = np.asarray(c["data"]["points"], dtype=np.float64)  # (4, M, T)
+    if data.ndim != 3 or data.shape[1] != len(names):
+        raise CaptureError(
+            f"{path}: POINT:LABELS names {len(names)} markers, the data holds {data.shape}"
+        )
+    with path.open("rb") as f:  # ezc3d reads a cut file without a word: compare with the header
+        head = f.read(12)
+    if len(head) == 12:
+        first, last = struct.unpack("<HH", head[6:10])
+        declared = last - first + 1
+        if last < 0xFFFF and data.shape[2] < declared:
+            raise CaptureError(
+                f"{path}: truncated: the header declares {declared} frames, the file holds {data.shape[2]}"
+            )
+        if last == 0xFFFF:  # more frames than the header's 16 bits hold: ezc3d stops at 65,535
+            data = _long_points(path, c, data)
+    units = point.get("UNITS", {}).get("value") or [None]
+    rate = float(np.asarray(point["RATE"]["value"]).ravel()[0])
+    return names, data[:3].transpose(2, 1, 0), rate, units[0]
+
+
+def _long_points(path: Path, c: dict, data: np.ndarray) -> np.ndarray:
+    """All frames of a C3D longer than 65,535 frames, read from its data block (float points only).
+
+    The frame count is ``POINT:LONG_FRAMES`` where the file has it, else what
+    the data block's size holds; a file whose points are stored as integers
+    or that has analog channels is refused rather than cut short.
+    """
+    point = c["parameters"]["POINT"]
+    n_points = data.shape[1]
+    scale = float(np.asarray(point["SCALE"]["value"]).ravel()[0])
+    analog = c["header"]["analogs"]["size"] if "analogs" in c["header"] else 0
+    start = (int(np.asarray(point["DATA_START"]["value"]).ravel()[0]) - 1) * 512
+    stored = (path.stat().st_size - start) // (16 * n_points) if n_points else 0
+    long = point.get("LONG_FRAMES", {}).get("value")
+    frames = int(np.asarray(long).ravel()[0]) if long is not None and len(long) else stored
+    if frames <= data.shape[2]:
+        return data
+    if scale >= 0 or analog:
+        raise CaptureError(
+            f"{path}: {frames} frames, more than a C3D header counts, stored as integers or with "
+            "analog channels: not supported; export it in parts or with float points"
+        )
+    if stored < frames:
+        raise CaptureError(
+            f"{path}: truncated: POINT:LONG_FRAMES declares {frames} frames, the file holds {stored}"
+        )
+    block = np.fromfile(path, dtype="<f4", count=frames * n_points * 4, offset=start).reshape(
+        frames, n_points, 4
+    )
+    out = block.astype(np.float64).transpose(2, 1, 0)  # (4, M, T), as ezc3d gives it
+    out[:3, block[:, :, 3].T < 0] = np.nan  # a negative residual marks a point invalid
+    return out
+
+
+def _read_trc(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
+    lines = path.read_text().splitlines()
+    if len(lines) < 5:
+        raise CaptureError(
+            f"{path}: a TRC file has 5 header lines, this one has {len(lines)} lines"
+        )
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    header = dict(zip((k.strip() for k in keys), (v.strip() for v in values), strict=False))
+    try:
+        rate = float(header.get("DataRate") or header["CameraRate"])
+    except (KeyError, ValueError):
+        raise CaptureError(f"{path}, line 3: no DataRate in the header") from None
+    names = [n for n in lines[3].split("\t")[2:] if n.strip()]
+    rows = []
+    for number, line in enumerate(lines[5:], start=6):
+        if not line.strip():
+            continue
+        cells = line.split("\t")
+        if len(cells) < 2 + 3 * len(names):
+            raise CaptureError(
+                f"{path}, line {number}: {len(cells)} fields, expected {2 + 3 * len(names)}"
+            )
+        try:
+            rows.append([float(v) if v.strip() else np.nan for v in cells[2 : 2 + 3 * len(names)]])
+        except ValueError as e:
+            raise CaptureError(f"{path}, line {number}: {e}") from None
+    xyz = np.array(rows, dtype=np.float64).reshape(len(rows), len(names), 3)
+    return names, xyz, rate, header.get("Units")
+
+
+def _read_csv(path: Path, fps: float | None) -> tuple[list[str], np.ndarray, float, str | None]:
+    with path.open(newline="") as f:
+        table = list(csv.reader(f))
+    if not table:
+        raise CaptureError(f"{path}: the file is empty")
+    head = [h.strip() for h in table[0]]
+    coords = [h for h in head if h.lower() not in ("frame", "time")]
+    if len(coords) % 3:
+        raise CaptureError(
+            f"{path}, line 1: {len(coords)} coordinate columns, not three per marker"
+        )
+    names = []
+    for k in range(0, len(coords), 3):
+        stems = {c.rstrip("xyzXYZ").rstrip("_:.") for c in coords[k : k + 3]}
+        if len(stems) != 1:
+            raise CaptureError(
+                f"{path}, line 1: columns {coords[k : k + 3]} are not one marker's x, y, z"
+            )
+        names.append(stems.pop())
+    cols = [head.index(c) for c in coords]
+    rows = []
+    for number, row in enumerate(table[1:], start=2):
+        if not row:
+            continue
+        try:
+            rows.append([float(row[c]) if row[c].strip() else np.nan for c in cols])
+        except (ValueError, IndexError):
+            raise CaptureError(f"{path}, line {number}: expected {len(head)} numbers") from None
+    time = None
+    if "time" in (h.lower() for h in head):
+        t = head.index(next(h for h in head if h.lower() == "time"))
+        time = np.array([float(r[t]) for r in table[1:] if r])
+    rate = (
+        fps
+        if fps is not None
+        else (1.0 / np.median(np.diff(time)) if time is not None and len(time) > 1 else None)
+    )
+    if rate is None:
+        raise CaptureError(f"{path}: no time column to take the frame rate from; give it (--fps)")
+    return (
+        names,
+        np.array(rows, dtype=np.float64).reshape(len(rows), len(names), 3),
+        float(rate),
+        None,
+    )
+
+
+def face_size(xyz: np.ndarray) -> float:
+    """Root-mean-square distance (in the capture's units) of the 53 face markers from their centroid."""
+    face = np.nanmedian(xyz[:, : len(FACE_MARKERS)], axis=0)
+    face = face[np.isfinite(face).all(axis=1)]
+    return (
+        float(np.sqrt(((face - face.mean(axis=0)) ** 2).sum(axis=1).mean())) if len(face) else 0.0
+    )
+
+
+def read_capture(
+    path: str | Path,
+    *,
+    mapping: Mapping[str, str] | str | Path | None = None,
+    units: str | None = None,
+    fps: float | None = None,
+) -> Mocap:
+    """Read a capture into IEMOCAP's 55 markers, in millimetres (see the module).
+
+    Args:
+        path: a ``.txt`` (IEMOCAP), ``.c3d``, ``.trc`` or ``.csv`` file.
+        mapping: their marker names to IEMOCAP's (a dict or a JSON/TOML file).
+        units: ``"mm"``, ``"cm"`` or ``"m"``; overrides the file's (needed for CSV).
+        fps: the frame rate, where the file gives none.
+
+    Raises:
+        CaptureError: naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise CaptureError(f"{path}: unknown capture format {suffix!r}; expected one of {FORMATS}")
+    if not path.is_file():
+        raise CaptureError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise CaptureError(f"{path}: the file is empty")
+    if units is not None and units not in UNITS_MM:
+        raise CaptureError(f"units must be one of {tuple(UNITS_MM)}, not {units!r}")
+    table = read_mapping(mapping) if isinstance(mapping, str | Path) else mapping
+    file_units: str | None
+    if suffix == ".txt":
+        try:
+            mocap = read_mocap(path)
+        except ValueError as e:
+            raise CaptureError(str(e)) from None
+        names, xyz, rate, file_units = list(mocap.names), mocap.xyz, mocap.fps, "mm"
+    elif suffix == ".c3d":
+        names, xyz, rate, file_units = _read_c3d(path)
+    elif suffix == ".trc":
+        names, xyz, rate, file_units = _read_trc(path)
+    else:
+        names, xyz, rate, file_units = _read_csv(path, fps)
+    if fps is not None:
+        rate = float(fps)
+    if len(xyz) == 0:
+        raise CaptureError(f"{path}: the file holds no frames")
+    if not rate > 0:
+        raise CaptureError(f"{path}: the frame rate must be positive, got {rate}")
+    chosen = units or (file_units.strip().lower() if file_units else None)
+    if chosen not in UNITS_MM:
+        raise CaptureError(
+            f"{path}: units {chosen!r} unknown; give them (--units mm, cm or m)"
+            if chosen
+            else f"{path}: the file does not say its units; give them (--units mm, cm or m)"
+        )
+    out = _to_iemocap(path, names, xyz, table) * UNITS_MM[chosen]
+    lost = [m for i, m in enumerate(FACE_MARKERS) if np.isnan(out[:, i]).all()]
+    if lost:
+        raise CaptureError(f"{path}: marker {', '.join(lost)} is missing (NaN) in every frame")
+    size = face_size(out)
+    lo, hi = FACE_SIZE_MM
+    if not lo <= size <= hi:
+        raise CaptureError(
+            f"{path}: in {chosen} the face measures {size:.4g} mm across its markers (root-mean-square "
+            f"distance from their centre), where a face measures {lo:g} to {hi:g} mm; wrong units? "
+            f"(the file says {file_units!r}; --units overrides it)"
+        )
+    frame = np.arange(1, len(out) + 1, dtype=np.int64)
+    return Mocap(frame=frame, time=(frame - 1) / rate, xyz=out, names=MARKERS, fps=rate)
+
+
+def remove_head_motion(mocap: Mocap, reference: int = 0) -> Mocap:
+    """Undo head motion with the head markers: align every frame rigidly to frame ``reference``.
+
+    The rigid fit (rotation and translation, least squares) uses the markers
+    that move with the skull, not with the face: the two head markers, the
+    forehead and the nose bridge. Frames are then translated so that TNOSE
+    sits at the origin, as in IEMOCAP's ``MOCAP_rotated`` files.
+    """
+    rigid = [MARKERS.index(n) for n in (*HEAD_MARKERS, "FH1", "FH2", "FH3", "MH")]
+    xyz = mocap.xyz.copy()
+    ref = xyz[reference, rigid]  # (R, 3)
+    pts = xyz[:, rigid]  # (T, R, 3)
+    ok = np.isfinite(pts).all(axis=2) & np.isfinite(ref).all(axis=1)  # (T, R)
+    fit = ok.sum(axis=1) >= 3  # frames with enough rigid markers; the others stay as they are
+    w = ok[fit, :, None].astype(float)
+    a = np.where(ok[fit, :, None], pts[fit], 0.0)
+    b = np.where(ok[fit, :, None], ref[None], 0.0)
+    count = w.sum(axis=1, keepdims=True)
+    ma, mb = a.sum(axis=1, keepdims=True) / count, b.sum(axis=1, keepdims=True) / count
+    cov = np.einsum("tri,trj->tij", (b - mb) * w, (a - ma) * w)  # (T, 3, 3), batched Kabsch
+    u, _, vt = np.linalg.svd(cov)
+    sign = np.sign(np.linalg.det(u @ vt))
+    u[:, :, 2] *= sign[:, None]
+    rot = u @ vt
+    xyz[fit] = np.einsum("tmj,tij->tmi", xyz[fit] - ma, rot) + mb
+    nose = xyz[:, MARKERS.index("TNOSE")]
+    xyz -= np.where(np.isfinite(nose), nose, 0.0)[:, None]
+    return Mocap(mocap.frame, mocap.time, xyz, mocap.names, mocap.fps, mocap.source)

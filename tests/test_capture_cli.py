@@ -1,0 +1,244 @@
+"""Reading captures (C3D, TRC, CSV, IEMOCAP text) and the ``retarget`` command, end to end."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pygltflib
+import pytest
+import trimesh
+
+from retarget_lib import synth
+from retarget_lib.capture import CaptureError, read_capture, read_mapping, remove_head_motion
+from retarget_lib.export import write_c3d, write_weights_csv
+from retarget_lib.iemocap import Mocap, write_mocap
+from retarget_lib.markers import BLENDSHAPES, MARKERS
+
+ROOT = Path(__file__).resolve().parents[1]
+VALIDATOR = Path(sys.prefix) / "node" / "node_modules" / "gltf-validator"
+
+
+@pytest.fixture(scope="module")
+def take() -> Mocap:
+    mocap, _, _ = synth.simulate(6.0, seed=3)
+    return mocap
+
+
+def _csv(path: Path, mocap: Mocap, names=MARKERS, scale: float = 1.0) -> Path:
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["frame", "time", *(f"{n}_{a}" for n in names for a in "xyz")])
+        for i in range(len(mocap)):
+            xyz = mocap.xyz[i] * scale
+            w.writerow(
+                [
+                    i + 1,
+                    f"{mocap.time[i]:.6f}",
+                    *("" if np.isnan(v) else f"{v:.4f}" for v in xyz.ravel()),
+                ]
+            )
+    return path
+
+
+def _trc(path: Path, mocap: Mocap) -> Path:
+    lines = [
+        "PathFileType\t4\t(X/Y/Z)\ttake.trc",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits",
+        f"{mocap.fps:g}\t{mocap.fps:g}\t{len(mocap)}\t{len(MARKERS)}\tmm",
+        "Frame#\tTime\t" + "\t\t\t".join(MARKERS),
+        "\t\t" + "\t".join(f"{a}{k + 1}" for k in range(len(MARKERS)) for a in "XYZ"),
+    ]
+    for i in range(len(mocap)):
+        vals = "\t".join("" if np.isnan(v) else f"{v:.4f}" for v in mocap.xyz[i].ravel())
+        lines.append(f"{i + 1}\t{mocap.time[i]:.6f}\t{vals}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_c3d_round_trip_agrees_with_the_c3d_package(tmp_path, take):
+    import c3d
+
+    path = write_c3d(tmp_path / "take.c3d", take)
+    back = read_capture(path)
+    np.testing.assert_allclose(back.xyz, take.xyz, atol=1e-3, equal_nan=True)
+    assert back.fps == take.fps and back.names == MARKERS
+    with path.open("rb") as handle:  # the pure-Python reader, independently
+        reader = c3d.Reader(handle)
+        labels = [label.strip() for label in reader.point_labels]
+        frames = np.array([points[:, :3] for _, points, _ in reader.read_frames()])
+        residual = np.array([points[:, 3] for _, points, _ in reader.read_frames()])
+    assert labels == list(MARKERS) and reader.point_rate == take.fps
+    ok = residual >= 0
+    np.testing.assert_allclose(frames[ok], back.xyz[ok], atol=1e-3)
+    assert not ok[np.isnan(take.xyz).any(axis=2)].any()  # a gap is invalid in both readers
+
+
+def test_a_c3d_longer_than_its_header_counts_is_read_whole(tmp_path, take):
+    n = 0xFFFF + 500  # more frames than the C3D header's 16 bits count (ezc3d stops at 65,535)
+    xyz = np.tile(take.xyz, (n // len(take) + 1, 1, 1))[:n]
+    frame = np.arange(1, n + 1)
+    long = Mocap(frame, (frame - 1) / 120.0, xyz)
+    back = read_capture(write_c3d(tmp_path / "long.c3d", long))
+    assert len(back) == n
+    np.testing.assert_allclose(back.xyz[-600:], xyz[-600:], atol=1e-3, equal_nan=True)
+
+
+def test_units_from_the_file_or_given(tmp_path, take):
+    metres = write_c3d(tmp_path / "m.c3d", take, units="m")
+    np.testing.assert_allclose(read_capture(metres).xyz, take.xyz, atol=1e-3, equal_nan=True)
+    with pytest.raises(CaptureError, match=r"m\.c3d: in mm the face measures .* wrong units"):
+        read_capture(metres, units="mm")  # a face 1000 times too small
+    big = _csv(tmp_path / "big.csv", take, scale=1000.0)
+    with pytest.raises(CaptureError, match=r"big\.csv: in mm the face measures"):
+        read_capture(big, units="mm")  # a face 1000 times too large
+    with pytest.raises(CaptureError, match="does not say its units"):
+        read_capture(big)
+
+
+def test_trc_csv_and_iemocap_text_read_alike(tmp_path, take):
+    trc = read_capture(_trc(tmp_path / "take.trc", take))
+    csv_ = read_capture(_csv(tmp_path / "take.csv", take), units="mm")
+    txt = read_capture(write_mocap(tmp_path / "take.txt", take))
+    for got in (trc, csv_, txt):
+        np.testing.assert_allclose(got.xyz, take.xyz, atol=1e-4, equal_nan=True)
+        assert got.fps == pytest.approx(take.fps, rel=1e-4)
+
+
+def test_other_marker_names_through_a_mapping(tmp_path, take):
+    theirs = [f"sub_{n.lower()}" for n in MARKERS]
+    path = _csv(tmp_path / "theirs.csv", take, names=theirs)
+    with pytest.raises(CaptureError, match=r"53 IEMOCAP face markers are missing.*--mapping"):
+        read_capture(path, units="mm")
+    (tmp_path / "map.json").write_text(json.dumps(dict(zip(theirs, MARKERS, strict=True))))
+    toml = "[markers]\n" + "\n".join(f'{t} = "{n}"' for t, n in zip(theirs, MARKERS, strict=True))
+    (tmp_path / "map.toml").write_text(toml)
+    for mapping in (tmp_path / "map.json", tmp_path / "map.toml"):
+        np.testing.assert_allclose(
+            read_capture(path, units="mm", mapping=mapping).xyz, take.xyz, atol=1e-4, equal_nan=True
+        )
+    (tmp_path / "bad.json").write_text(json.dumps({"sub_ch1": "CHIN"}))
+    with pytest.raises(
+        CaptureError, match=r"bad\.json: 'sub_ch1' maps to 'CHIN', which is not an IEMOCAP marker"
+    ):
+        read_mapping(tmp_path / "bad.json")
+    extra = {**dict(zip(theirs, MARKERS, strict=True)), "nosuch": "LHD"}
+    extra.pop("sub_lhd")
+    with pytest.raises(CaptureError, match="names markers the file does not have: nosuch"):
+        read_capture(path, units="mm", mapping=extra)
+
+
+def test_bad_files_are_named(tmp_path, take):
+    without = [n for n in MARKERS if n != "Mou3"]
+    sub = Mocap(
+        take.frame,
+        take.time,
+        take.xyz[:, [MARKERS.index(n) for n in without]],
+        tuple(without),
+        take.fps,
+    )
+    with pytest.raises(
+        CaptureError, match=r"missing\.csv: 1 of the 53 IEMOCAP face markers are missing: Mou3"
+    ):
+        read_capture(_csv(tmp_path / "missing.csv", sub, names=without), units="mm")
+    lost = take.xyz.copy()
+    lost[:, MARKERS.index("LBRO2")] = np.nan
+    with pytest.raises(CaptureError, match=r"marker LBRO2 is missing \(NaN\) in every frame"):
+        read_capture(
+            write_c3d(tmp_path / "lost.c3d", Mocap(take.frame, take.time, lost, MARKERS, take.fps))
+        )
+    whole = write_c3d(tmp_path / "whole.c3d", take).read_bytes()
+    (tmp_path / "cut.c3d").write_bytes(whole[: len(whole) // 3])
+    with pytest.raises(CaptureError, match=r"cut\.c3d: truncated: the header declares 720 frames"):
+        read_capture(tmp_path / "cut.c3d")
+    (tmp_path / "empty.trc").write_text("")
+    with pytest.raises(CaptureError, match=r"empty\.trc: the file is empty"):
+        read_capture(tmp_path / "empty.trc")
+    with pytest.raises(CaptureError, match=r"unknown capture format '\.bvh'"):
+        read_capture(tmp_path / "take.bvh")
+
+
+def test_head_motion_is_removed_with_the_head_markers(take):
+    angle = np.linspace(0.0, 0.25, len(take))
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.zeros((len(take), 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1.0
+    moved = (
+        np.einsum("tij,tmj->tmi", rot, take.xyz) + np.array([4.0, -2.0, 1.0]) * angle[:, None, None]
+    )
+    back = remove_head_motion(Mocap(take.frame, take.time, moved, MARKERS, take.fps))
+    np.testing.assert_allclose(back.xyz, remove_head_motion(take).xyz, atol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(np.nan_to_num(back.xyz[:, MARKERS.index("TNOSE")]), 0.0, atol=1e-9)
+
+
+def test_weights_csv_is_exact_to_its_decimals(tmp_path):
+    w = np.random.default_rng(0).random((50, 14))
+    path = write_weights_csv(tmp_path / "w.csv", np.arange(50) / 120, w)
+    back = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert path.read_text().splitlines()[0] == ",".join(("time", *BLENDSHAPES))
+    assert np.abs(back[:, 1:] / 100 - w).max() <= 0.5e-6 + 1e-12
+    with pytest.raises(ValueError, match="weights must lie in"):
+        write_weights_csv(tmp_path / "bad.csv", np.arange(2), np.full((2, 14), 1.5))
+    assert not (tmp_path / "bad.csv").exists()
+
+
+def _retarget(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "retarget_lib.cli", *args], capture_output=True, text=True, cwd=ROOT
+    )
+
+
+def test_the_command_solves_a_c3d_into_csv_and_glb(tmp_path, take):
+    capture = write_c3d(tmp_path / "take.c3d", take)
+    info = _retarget("info", str(capture))
+    assert info.returncode == 0 and f"{len(take)} frames at 120 fps" in info.stdout
+    out_csv, out_glb = tmp_path / "take.csv", tmp_path / "take.glb"
+    done = _retarget(
+        "solve", str(capture), "-o", str(out_csv), "-o", str(out_glb), "--head-removed"
+    )
+    assert done.returncode == 0, done.stderr
+    table = np.loadtxt(out_csv, delimiter=",", skiprows=1)
+    assert table.shape == (len(take), 15) and 0 <= table[:, 1:].min() and table[:, 1:].max() <= 100
+    np.testing.assert_allclose(table[:, 0], take.time, atol=1e-6)
+    gltf = pygltflib.GLTF2().load(str(out_glb))
+    mesh = gltf.meshes[0]
+    assert mesh.extras["targetNames"] == list(BLENDSHAPES) and len(mesh.primitives[0].targets) == 14
+    sampler = gltf.animations[0].samplers[0]
+    assert gltf.accessors[sampler.input].count == len(take)
+    assert gltf.accessors[sampler.output].count == 14 * len(take)
+    assert gltf.animations[0].channels[0].target.path == "weights"
+    scene = trimesh.load(out_glb)
+    assert len(scene.geometry) == 1 and next(iter(scene.geometry.values())).vertices.shape[1] == 3
+
+
+@pytest.mark.skipif(shutil.which("node") is None or not VALIDATOR.is_dir(),
+                    reason="the Khronos glTF validator (node and .venv/node, from scripts/setup.sh --browser) is not installed")  # fmt: skip
+def test_the_glb_passes_the_khronos_validator(tmp_path, take):
+    capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 120)))
+    out = tmp_path / "take.glb"
+    assert _retarget("solve", str(capture), "-o", str(out), "--character", "human").returncode == 0
+    env = {**os.environ, "NODE_PATH": str(VALIDATOR.parent)}
+    report = subprocess.run(["node", str(ROOT / "tests" / "gltf_validate.js"), str(out)],
+                            capture_output=True, text=True, env=env)  # fmt: skip
+    result = json.loads(report.stdout)
+    assert report.returncode == 0 and result["errors"] == 0 and result["warnings"] == 0, result
+
+
+def test_bad_input_exits_2_and_leaves_no_output(tmp_path, take):
+    (tmp_path / "empty.c3d").write_bytes(b"")
+    out = tmp_path / "x.csv"
+    done = _retarget("solve", str(tmp_path / "empty.c3d"), "-o", str(out))
+    assert done.returncode == 2 and "empty.c3d: the file is empty" in done.stderr
+    capture = write_c3d(tmp_path / "take.c3d", take)
+    done = _retarget("solve", str(capture), "-o", str(tmp_path / "x.bvh"))
+    assert done.returncode == 2 and "extension must be one of" in done.stderr
+    done = _retarget("solve", str(capture), "-o", str(out), "--neutral-frame", str(len(take) + 5))
+    assert done.returncode == 2 and f"frames 1 to {len(take)}" in done.stderr
+    assert not out.exists() and not list(tmp_path.glob(".x.csv*"))
+    assert _retarget("--help").returncode == 0
