@@ -31,6 +31,9 @@ parts:
       - file: book/results_study
       - file: book/results_render
       - file: book/discussion
+  - caption: "Your own capture"
+    chapters:
+      - file: book/retarget
   - caption: "Back matter"
     chapters:
       - file: book/teachers
