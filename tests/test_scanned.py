@@ -12,6 +12,7 @@ from retarget_lib import data, facekit
 from retarget_lib.facekit import ARKIT_NAMES, CONTROL
 from retarget_lib.iemocap import open_session, read_mocap
 from retarget_lib.markers import EYELID_RULE, MARKERS, mirror_index
+from retarget_lib.rig import face_size
 from retarget_lib.synth import controls, load_ground_truth, scan, scanned
 
 M = {name: i for i, name in enumerate(MARKERS)}
@@ -96,7 +97,7 @@ def test_ten_distinct_actors_with_the_larger_face_male():
     np.testing.assert_array_equal(scan.actor_identity(3, "M"), identities[3, "M"])
     model = facekit.load_face_model()
     for s in scan.SESSIONS:
-        size = {g: scan._face_size(model.head(identities[s, g])[model.landmarks]) for g in "FM"}
+        size = {g: face_size(model.head(identities[s, g])[model.landmarks]) for g in "FM"}
         assert size["M"] > size["F"]
     with pytest.raises(ValueError, match="session must be one of"):
         scan.actor_identity(6, "F")

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import rig
 from .iemocap import Mocap, read_mocap
 from .markers import FACE_MARKERS, HEAD_MARKERS, MARKERS, UnknownMarkerError, canonical_name
 
@@ -86,15 +87,18 @@ def read_mapping(path: str | Path) -> dict[str, str]:
     return out
 
 
+def _bare(name: str) -> str:
+    """A marker label without blanks or a subject prefix (C3D and TRC often write ``Actor:LBRO1``)."""
+    return name.strip().rsplit(":", 1)[-1]
+
+
 def _to_iemocap(
     path: Path, names: list[str], xyz: np.ndarray, mapping: Mapping[str, str] | None
 ) -> np.ndarray:
     """Reorder ``xyz (T, M, 3)`` of markers ``names`` into the 55 of ``MARKERS`` (NaN where absent)."""
     index: dict[str, int] = {}
     for k, raw in enumerate(names):
-        name = raw.strip()
-        if ":" in name:  # C3D and TRC often prefix a subject: "Actor:LBRO1"
-            name = name.rsplit(":", 1)[1]
+        name = _bare(raw)
         if mapping is not None:
             if name not in mapping:
                 continue
@@ -117,7 +121,7 @@ def _to_iemocap(
             f"{', '.join(missing)} (the file has {', '.join(n.strip() for n in names) or 'no markers'}){hint}"
         )
     if mapping is not None:
-        unknown = sorted(set(mapping) - {n.strip().rsplit(":", 1)[-1] for n in names})
+        unknown = sorted(set(mapping) - {_bare(n) for n in names})
         if unknown:
             raise CaptureError(
                 f"{path}: the mapping names markers the file does not have: {', '.join(unknown)}"
@@ -270,12 +274,10 @@ def _read_csv(path: Path, fps: float | None) -> tuple[list[str], np.ndarray, flo
 
 
 def face_size(xyz: np.ndarray) -> float:
-    """Root-mean-square distance (in the capture's units) of the 53 face markers from their centroid."""
+    """:func:`retarget_lib.rig.face_size` of the take's median face (in the capture's units)."""
     face = np.nanmedian(xyz[:, : len(FACE_MARKERS)], axis=0)
     face = face[np.isfinite(face).all(axis=1)]
-    return (
-        float(np.sqrt(((face - face.mean(axis=0)) ** 2).sum(axis=1).mean())) if len(face) else 0.0
-    )
+    return rig.face_size(face) if len(face) else 0.0
 
 
 def read_capture(

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .clean import clean
-from .iemocap import Session
+from .iemocap import LABEL_TO_EXPRESSION, Session
 from .markers import marker_index
 from .rig import Rig
 from .solve import solve
 
-FIVE_CODES = ("ang", "fru", "hap", "neu", "sad")
+FIVE_CODES = tuple(LABEL_TO_EXPRESSION)
 """The consensus codes of the thesis's five expressions."""
 
 MOVING = ("CH1", "CH2", "CH3", "Mou6", "Mou7", "Mou8")

@@ -35,6 +35,12 @@ N_FACE = len(FACE_MARKERS)
 N_SHAPES = len(BLENDSHAPES)
 
 
+def face_size(points: np.ndarray) -> float:
+    """The size of a face: root-mean-square distance of its markers ``(M, 3)`` from their centroid."""
+    p = np.asarray(points, dtype=np.float64)
+    return float(np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean()))
+
+
 @dataclass(frozen=True, eq=False)
 class Rig:
     """A linear blendshape rig in marker space.
@@ -138,9 +144,7 @@ class Rig:
                 f"from_character: neutral frames must be ({N_FACE}, 3), got {neutral.shape} and {ref.shape}"
             )
 
-        def size(p: np.ndarray) -> float:
-            return float(np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean()))
-
         return cls(
-            neutral, np.asarray(marker_deltas, dtype=np.float64) * (size(neutral) / size(ref))
+            neutral,
+            np.asarray(marker_deltas, dtype=np.float64) * (face_size(neutral) / face_size(ref)),
         )

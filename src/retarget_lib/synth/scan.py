@@ -36,6 +36,7 @@ import trimesh
 
 from ..facekit import ARKIT_NAMES, NOSE_TIP_LANDMARK, FaceModel, load_face_model, thesis_mix_matrix
 from ..markers import FACE_MARKERS, MARKERS, neutral_layout
+from ..rig import face_size
 
 MARKER_OFFSET_MM = 3.0
 """How far a marker's centre sits off the skin, along the normal (a 6 mm hemisphere's radius)."""
@@ -215,10 +216,6 @@ class ScannedActor:
         return self.positions(mix)[:, :n_face] - self.neutral()[:n_face]
 
 
-def _face_size(p: np.ndarray) -> float:
-    return float(np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean()))
-
-
 def actor_identity(session: int, gender: str) -> np.ndarray:
     """The ``(20,)`` identity weights of the actor of ``session`` (1-5) and ``gender`` (F, M)."""
     if session not in SESSIONS:
@@ -228,7 +225,7 @@ def actor_identity(session: int, gender: str) -> np.ndarray:
     model = load_face_model()
     rng = np.random.default_rng([ACTOR_SEED, session])
     draws = rng.standard_normal((2, model.identity_deltas.shape[0]))
-    layout_size = [_face_size(model.head(w)[model.landmarks]) for w in draws]
+    layout_size = [face_size(model.head(w)[model.landmarks]) for w in draws]
     male = int(np.argmax(layout_size))
     return draws[male] if gender == "M" else draws[1 - male]
 
