@@ -9,8 +9,8 @@ from scipy.optimize import lsq_linear
 from retarget_lib import evaluate
 from retarget_lib.iemocap import Mocap
 from retarget_lib.markers import BLENDSHAPES
-from retarget_lib.rig import Rig
-from retarget_lib.solve import fit_cost, solve
+from retarget_lib.rig import Rig, RigFileError, read_rig, write_rig
+from retarget_lib.solve import _reference, fit_cost, solve
 
 
 def _rig(seed: int = 0, correlated: bool = True) -> Rig:
@@ -151,6 +151,82 @@ def test_hill_climb_is_close_to_but_never_better_than_exact():
     assert np.median(climb / exact) < 1.05
     coarse = fit_cost(frames, rig, solve(frames, rig, "hill_climb", start=0.5, stop=0.25))
     assert coarse.mean() > climb.mean()  # a coarser climb stops further away
+
+
+def _objective(rig: Rig, frames: np.ndarray, w: np.ndarray, ridge: float) -> np.ndarray:
+    return fit_cost(frames, rig, w) + ridge * (w**2).sum(axis=1)
+
+
+def _ridge_bvls(rig: Rig, frame: np.ndarray, ridge: float) -> np.ndarray:
+    k = len(rig.names)
+    a = np.vstack([rig.basis, np.sqrt(ridge) * np.eye(k)])
+    b = np.concatenate([(frame - rig.neutral).reshape(-1), np.zeros(k)])
+    return lsq_linear(a, b, bounds=(0.0, 1.0), method="bvls").x
+
+
+@pytest.mark.parametrize("ridge", [0.0, 2.0])
+def test_a_rig_of_many_shapes_is_solved_to_the_optimum(ridge):
+    rng = np.random.default_rng(30)
+    names = tuple(f"shape{i}" for i in range(40))  # past the cached path's 16
+    deltas = rng.normal(0.0, 3.0, size=(40, 53, 3)) * (rng.random((40, 53, 1)) < 0.3)
+    deltas[39] = 0.7 * deltas[0] + 0.3 * deltas[1]  # nearly one another, as ARKit's pairs are
+    rig = Rig(rng.normal(0.0, 40.0, size=(53, 3)), deltas, names)
+    w = rng.uniform(-0.4, 1.4, size=(300, 40)) * (rng.random((300, 40)) < 0.3)
+    frames = rig.reconstruct(w) + rng.normal(0.0, 1.0, size=(300, 53, 3))
+    got = solve(frames, rig, ridge=ridge)
+    best = np.array([_ridge_bvls(rig, f, ridge) for f in frames])
+    assert got.shape == (300, 40) and got.min() >= 0 and got.max() <= 1
+    mine, theirs = _objective(rig, frames, got, ridge), _objective(rig, frames, best, ridge)
+    np.testing.assert_allclose(mine, theirs, rtol=1e-9)
+
+
+def test_a_many_shape_rig_with_a_repeated_shape_falls_back_to_bvls():
+    rng = np.random.default_rng(31)
+    deltas = rng.normal(0.0, 3.0, size=(20, 53, 3))
+    deltas[19] = deltas[18]  # a singular free block once both are free
+    rig = Rig(rng.normal(size=(53, 3)), deltas, tuple(f"s{i}" for i in range(20)))
+    frames = rig.reconstruct(np.full((5, 20), 0.4))
+    got = solve(frames, rig)
+    np.testing.assert_allclose(fit_cost(frames, rig, got), 0.0, atol=1e-9)
+
+
+def test_a_ridge_matches_bvls_on_the_augmented_problem_and_shrinks_the_weights():
+    rig = _rig(32)
+    frames = _frames(rig, 120, 33, noise=3.0)
+    plain, damped = solve(frames, rig), solve(frames, rig, ridge=50.0)
+    best = np.array([_ridge_bvls(rig, f, 50.0) for f in frames])
+    np.testing.assert_allclose(
+        _objective(rig, frames, damped, 50.0), _objective(rig, frames, best, 50.0), rtol=1e-9
+    )
+    assert (damped**2).sum() < (plain**2).sum()
+    # the fallback for rows the rounds do not settle solves the same augmented problem
+    every = np.ones(159, dtype=bool)
+    np.testing.assert_allclose(_reference(frames[0], rig, every, 50.0), best[0], atol=1e-9)
+    with pytest.raises(ValueError, match="ridge must be"):
+        solve(frames, rig, ridge=-1.0)
+
+
+def test_a_rig_file_round_trips_and_bad_files_are_named(tmp_path):
+    rig = _rig(34)
+    path = write_rig(tmp_path / "rig.npz", rig, {"capture": "take.c3d"})
+    back, about = read_rig(path)
+    np.testing.assert_array_equal(back.neutral, rig.neutral)
+    np.testing.assert_array_equal(back.deltas, rig.deltas)
+    assert back.names == rig.names and about == {"capture": "take.c3d"}
+    with pytest.raises(RigFileError, match=r"nothing\.npz: no such rig file"):
+        read_rig(tmp_path / "nothing.npz")
+    (tmp_path / "text.npz").write_text("not a zip")
+    with pytest.raises(RigFileError, match=r"text\.npz: not a rig file"):
+        read_rig(tmp_path / "text.npz")
+    np.savez(tmp_path / "part.npz", neutral=rig.neutral)
+    with pytest.raises(RigFileError, match=r"part\.npz: array 'deltas' is missing"):
+        read_rig(tmp_path / "part.npz")
+    names = np.array(rig.names[:13])
+    np.savez(
+        tmp_path / "short.npz", neutral=rig.neutral, deltas=rig.deltas, names=names, about="{}"
+    )
+    with pytest.raises(RigFileError, match=r"short.npz: Rig: deltas must have shape \(13, 53, 3\)"):
+        read_rig(tmp_path / "short.npz")
 
 
 def test_solve_reports_bad_input():

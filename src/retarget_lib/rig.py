@@ -19,12 +19,18 @@ A rig is built the way a studio would build one:
 * for real data, which has no calibration take, from a neutral frame of the
   actor plus a character's displacements at the marker positions, scaled to
   the actor's face (:meth:`Rig.from_character`).
+
+:func:`write_rig` and :func:`read_rig` keep a rig in an ``.npz`` file (what
+``retarget calibrate`` writes and ``retarget solve --rig`` reads).
 """
 
 from __future__ import annotations
 
+import json
+import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -127,15 +133,19 @@ class Rig:
 
     @classmethod
     def from_character(
-        cls, neutral: np.ndarray, marker_deltas: np.ndarray, character_neutral: np.ndarray
+        cls,
+        neutral: np.ndarray,
+        marker_deltas: np.ndarray,
+        character_neutral: np.ndarray,
+        names: tuple[str, ...] = BLENDSHAPES,
     ) -> Rig:
         """Build a rig for an actor without a calibration take.
 
         The character's displacements at its marker vertices (``marker_deltas``,
-        ``(14, 53, 3)``) are scaled to the actor by the ratio of face sizes
-        (root-mean-square distance of the markers from their centroid) between
-        the actor's ``neutral`` frame ``(53, 3)`` and the character's marker
-        positions ``character_neutral`` ``(53, 3)``.
+        ``(K, 53, 3)``, K = ``len(names)``) are scaled to the actor by the
+        ratio of face sizes (root-mean-square distance of the markers from
+        their centroid) between the actor's ``neutral`` frame ``(53, 3)`` and
+        the character's marker positions ``character_neutral`` ``(53, 3)``.
         """
         neutral = np.asarray(neutral, dtype=np.float64)
         ref = np.asarray(character_neutral, dtype=np.float64)
@@ -147,4 +157,58 @@ class Rig:
         return cls(
             neutral,
             np.asarray(marker_deltas, dtype=np.float64) * (face_size(neutral) / face_size(ref)),
+            names,
         )
+
+
+class RigFileError(ValueError):
+    """A rig file that cannot be read; the message names the file and what is wrong."""
+
+
+def write_rig(path: str | Path, rig: Rig, about: Mapping[str, object] | None = None) -> Path:
+    """Write ``rig`` (and ``about``, a JSON-able description) as an ``.npz``; returns the path.
+
+    The file holds ``neutral`` ``(53, 3)``, ``deltas`` ``(K, 53, 3)`` (mm),
+    ``names`` and ``about`` (JSON text); it is written whole or not at all.
+    """
+    from .store import written_atomically
+
+    path = Path(path)
+    with written_atomically(path) as tmp, tmp.open("wb") as f:
+        np.savez(
+            f,
+            neutral=rig.neutral,
+            deltas=rig.deltas,
+            names=np.array(rig.names),
+            about=np.array(json.dumps(dict(about or {}), sort_keys=True)),
+        )
+    return path
+
+
+def read_rig(path: str | Path) -> tuple[Rig, dict[str, object]]:
+    """The rig in ``path`` (written by :func:`write_rig`) and its description.
+
+    Raises :class:`RigFileError` naming the file and the array for a file
+    that is missing, not an ``.npz``, lacks an array or holds one of the
+    wrong shape or with non-finite values.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise RigFileError(f"{path}: no such rig file") from None
+    except (OSError, ValueError, zipfile.BadZipFile) as e:
+        raise RigFileError(f"{path}: not a rig file of `retarget calibrate` ({e})") from None
+    for key in ("neutral", "deltas", "names", "about"):
+        if key not in arrays:
+            raise RigFileError(
+                f"{path}: array {key!r} is missing; expected neutral, deltas, names, about"
+            )
+    names = tuple(str(n) for n in arrays["names"].reshape(-1))
+    try:
+        about = json.loads(str(arrays["about"]))
+        rig = Rig(arrays["neutral"], arrays["deltas"], names)
+    except (json.JSONDecodeError, ValueError) as e:
+        raise RigFileError(f"{path}: {e}") from None
+    return rig, about

@@ -40,6 +40,13 @@ Two methods:
 
 Missing coordinates (NaN) are left out of the fit of their frame: such frames
 get their own ``G`` and ``c`` built from the coordinates that are there.
+
+The same solve serves rigs of other sizes, such as the face model's 53
+ARKit-style controls (``retarget solve --shapes arkit``). Past
+:data:`_CACHED_MAX` weights the primal-dual rounds solve each frame's free
+block directly instead of keeping inverses (:func:`_box_qp_dense`), and any
+frame they do not settle goes to BVLS. ``ridge`` adds ``lambda |w|^2`` to
+``E(w)``, that is ``lambda`` to the diagonal of ``G``.
 """
 
 from __future__ import annotations
@@ -58,6 +65,8 @@ _PDAS_ROUNDS = 12  # primal-dual rounds before the monotone method takes over
 _ACTIVE_SET_STEPS = 200
 _EDGE = 1e-12  # a weight this close to a bound (after a Newton step) is held at it
 _CHUNK = 4096  # rows per gathered block in _solve_sets
+_CACHED_MAX = 16  # up to this many weights, inverses are kept per pair of sets (keys below 2^53)
+_DENSE_CHUNK = 1024  # rows per batch of direct solves for larger rigs
 
 
 def _check(frames: np.ndarray, rig: Rig) -> tuple[np.ndarray, np.ndarray]:
@@ -346,23 +355,31 @@ def _box_qp_exact(
 def _exact_with_warm_start(
     gram: np.ndarray, c: np.ndarray, stride: int = 8, inverses: _Inverses | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_box_qp_exact` for a sequence of frames, warm-started from a subsample.
+    """:func:`_box_qp_exact` (or :func:`_box_qp_dense`) for a sequence of frames, warm-started.
 
     Every ``stride``-th frame is solved first (recursively, warm-started the
     same way) and its sets of weights at 0 and at 1 seed the frames around
     it. Near-zero weights flicker from frame to frame, so on the synthetic
     session only about a quarter of the frames settle in the first round
     from a neighbour's sets, but that is far more than the fraction under
-    1 % that settle from the clipped unconstrained solution.
+    1 % that settle from the clipped unconstrained solution. A rig of more
+    than :data:`_CACHED_MAX` weights goes to :func:`_box_qp_dense`.
     """
     n = len(c)
-    inverses = _Inverses(gram) if inverses is None else inverses
+    if len(gram) <= _CACHED_MAX:
+        inverses = _Inverses(gram) if inverses is None else inverses
+
+    def qp(rows: np.ndarray, guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        if inverses is None:
+            return _box_qp_dense(gram, rows, guess)
+        return _box_qp_exact(gram, rows, guess, inverses)
+
     if n < 4 * stride:
-        return _box_qp_exact(gram, c, inverses=inverses)
+        return qp(c)
     pick = np.arange(0, n, stride)
     seed, _ = _exact_with_warm_start(gram, c[pick], stride, inverses)  # unsettled rows do no harm
     nearest = np.minimum(np.round(np.arange(n) / stride).astype(np.intp), len(pick) - 1)
-    return _box_qp_exact(gram, c, guess=seed[nearest], inverses=inverses)
+    return qp(c, seed[nearest])
 
 
 def _hill_climb(gram: np.ndarray, c: np.ndarray, start: float, stop: float) -> np.ndarray:
@@ -394,10 +411,89 @@ def _hill_climb(gram: np.ndarray, c: np.ndarray, start: float, stop: float) -> n
     return np.clip(w, 0.0, 1.0)
 
 
-def _reference(frame: np.ndarray, rig: Rig, known: np.ndarray) -> np.ndarray:
-    """One frame by ``scipy.optimize.lsq_linear`` (BVLS) on its ``known`` coordinates."""
+def _box_qp_dense(
+    gram: np.ndarray, c: np.ndarray, guess: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_box_qp_exact`'s primal-dual rounds for rigs of many weights, without the cache.
+
+    With dozens of weights nearly every frame has its own pair of sets, so
+    keeping an inverse per pair would cost memory for nothing: each round
+    solves every row's free block directly (:func:`_solve_free`). ``guess``
+    gives the first sets as in :func:`_box_qp_exact`. Rows on which the
+    rounds cycle, or whose block is singular, come back unsettled (for the
+    reference solver).
+    """
+    n, k = c.shape
+    diag = np.diag(gram).copy()
+    diag[diag <= 0] = 1.0
+    if guess is None:
+        try:
+            guess = np.clip(np.linalg.solve(gram, c.T).T, 0.0, 1.0)
+        except np.linalg.LinAlgError:
+            guess = np.zeros((n, k))
+    w = np.empty((n, k))
+    unsettled = np.zeros(n, dtype=bool)
+    todo, low, high = np.arange(n), guess <= 0.0, guess >= 1.0
+    for round_ in range(_PDAS_ROUNDS + 1):
+        wt, singular = _solve_free(gram, c[todo], low, high)
+        w[todo] = wt
+        unsettled[todo[singular]] = True
+        z = wt - (wt @ gram - c[todo]) / diag
+        new_low, new_high = z <= _EDGE, z >= 1.0 - _EDGE
+        bad = ((new_low != low) | (new_high != high)).any(axis=1) & ~singular
+        if round_ == _PDAS_ROUNDS or not bad.any():
+            unsettled[todo[bad]] = True
+            break
+        todo, low, high = todo[bad], new_low[bad], new_high[bad]
+    return np.clip(w, 0.0, 1.0), unsettled
+
+
+def _solve_free(
+    gram: np.ndarray, c: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every row's weights with its ``low`` ones at 0, ``high`` ones at 1 and the rest solved.
+
+    Rows are grouped by their number ``m`` of free weights, and each group's
+    ``m x m`` blocks of ``G`` are gathered and solved in batches. Returns
+    the weights and a mask of rows whose block is singular.
+    """
+    n = len(c)
+    out = np.ascontiguousarray(high, dtype=np.float64)
+    free = ~(low | high)
+    rhs = c - out @ gram  # the weights held at 1 move to the right-hand side
+    sizes = free.sum(axis=1)
+    singular = np.zeros(n, dtype=bool)
+    for m in np.unique(sizes[sizes > 0]).tolist():
+        group = np.flatnonzero(sizes == m)
+        for lo in range(0, len(group), _DENSE_CHUNK):
+            rows = group[lo : lo + _DENSE_CHUNK]
+            index = np.nonzero(free[rows])[1].reshape(len(rows), m)
+            systems = gram[index[:, :, None], index[:, None, :]]
+            right = np.take_along_axis(rhs[rows], index, axis=1)
+            try:
+                x = np.linalg.solve(systems, right[:, :, None])[:, :, 0]
+            except np.linalg.LinAlgError:
+                x = np.zeros_like(right)
+                for j, (system, b) in enumerate(zip(systems, right, strict=True)):
+                    try:
+                        x[j] = np.linalg.solve(system, b)
+                    except np.linalg.LinAlgError:
+                        singular[rows[j]] = True
+            out[rows[:, None], index] = x
+    return out, singular
+
+
+def _reference(frame: np.ndarray, rig: Rig, known: np.ndarray, ridge: float = 0.0) -> np.ndarray:
+    """One frame by ``scipy.optimize.lsq_linear`` (BVLS) on its ``known`` coordinates.
+
+    ``ridge`` adds ``ridge * |w|^2`` as rows ``sqrt(ridge) * I`` below the rig's.
+    """
+    a = rig.basis[known]
     b = (frame.reshape(-1) - rig.neutral.reshape(-1))[known]
-    return lsq_linear(rig.basis[known], b, bounds=(0.0, 1.0), method="bvls").x
+    if ridge > 0:
+        a = np.vstack([a, np.sqrt(ridge) * np.eye(a.shape[1])])
+        b = np.concatenate([b, np.zeros(a.shape[1])])
+    return np.clip(lsq_linear(a, b, bounds=(0.0, 1.0), method="bvls").x, 0.0, 1.0)  # BVLS: ±1e-18
 
 
 def solve(
@@ -407,29 +503,38 @@ def solve(
     *,
     start: float = HILL_CLIMB_START,
     stop: float = HILL_CLIMB_STOP,
+    ridge: float = 0.0,
 ) -> np.ndarray:
-    """Blendshape weights ``(T, 14)`` in [0, 1] for frames ``(T, 53, 3)`` of face markers.
+    """Blendshape weights ``(T, K)`` in [0, 1] for frames ``(T, 53, 3)`` of face markers.
 
     Args:
         frames: marker positions in mm, NaN where a coordinate is missing
             (left out of that frame's fit).
-        rig: the marker-space rig to fit.
+        rig: the marker-space rig to fit (the thesis's 14 shapes, or any other number).
         method: ``"exact"`` (the global optimum) or ``"hill_climb"`` (the thesis's method).
         start, stop: first and last step of the hill climber.
+        ridge: ``lambda`` (mm^2) of a penalty ``lambda * |w|^2`` added to ``E(w)``
+            (0, the thesis's solve, by default). A rig with shapes that the
+            markers barely tell apart needs it: it keeps such weights small
+            instead of letting marker noise choose between them.
     """
     if method not in METHODS:
         raise ValueError(f"solve: method must be one of {METHODS}, got {method!r}")
     if method == "hill_climb" and not 0 < stop <= start <= 1:
         raise ValueError(f"solve: need 0 < stop <= start <= 1, got start={start}, stop={stop}")
+    if not (np.isfinite(ridge) and ridge >= 0):
+        raise ValueError(f"solve: ridge must be a finite number >= 0, got {ridge}")
     frames, gaps = _check(frames, rig)
-    weights = np.empty((len(frames), rig.basis.shape[1]))
+    k = rig.basis.shape[1]
+    weights = np.empty((len(frames), k))
     for rows, gram, c, known in _normal_equations(frames, gaps, rig):
+        gram = gram + ridge * np.eye(k) if ridge else gram
         if method == "hill_climb":
             weights[rows] = _hill_climb(gram, c, start, stop)
             continue
         w, unsettled = _exact_with_warm_start(gram, c)
         for i in np.flatnonzero(unsettled):
-            w[i] = _reference(frames[rows[i]], rig, known)
+            w[i] = _reference(frames[rows[i]], rig, known, ridge)
         weights[rows] = w
     return weights
 
