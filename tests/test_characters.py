@@ -16,7 +16,7 @@ import pytest
 
 from retarget_lib import characters
 from retarget_lib.characters import CHARACTERS, Character, load_character, unity_weights
-from retarget_lib.facekit import load_face_model, thesis_mix_matrix
+from retarget_lib.facekit import ARKIT_NAMES, CONTROL, load_face_model, thesis_mix_matrix
 from retarget_lib.markers import (
     BLENDSHAPE_MARKERS,
     BLENDSHAPES,
@@ -481,3 +481,23 @@ def test_scan_colours(scan):
         assert rgb[front].max() < 60 and rgb[back].min() > 200, eye
         side = idx[np.argmax(np.abs(p[:, 0] - centre[0]))]
         assert rgb[side].min() > 200  # white at the side
+
+
+def test_the_scan_controls_character_has_the_models_53_shapes():
+    scan, controls = load_character("scan"), characters.scan_controls()
+    model = load_face_model()
+    assert controls.names == ARKIT_NAMES and controls.deltas.shape == (53, scan.n_vertices, 3)
+    assert repr(controls).endswith("53 blendshapes)") and characters.scan_controls() is controls
+    np.testing.assert_array_equal(controls.vertices, scan.vertices)
+    w = np.zeros(53)
+    w[CONTROL["jawOpen"]] = 1.0
+    np.testing.assert_allclose(
+        controls.pose(w) - scan.vertices, model.expression_deltas[CONTROL["jawOpen"]], atol=1e-6
+    )
+    # the thesis's 14 are the fixed mixes of the controls: the same face either way
+    mix = np.random.default_rng(0).random(14) * 0.5
+    np.testing.assert_allclose(controls.pose(mix @ thesis_mix_matrix()), scan.pose(mix), atol=1e-4)
+    assert controls.marker_deltas().shape == (53, 53, 3)
+    with pytest.raises(ValueError, match=r"shape \(53,\) or \(T, 53\)"):
+        controls.pose(np.zeros(14))
+    assert controls.unity_weights(w).max() == 100.0

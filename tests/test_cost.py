@@ -88,6 +88,12 @@ def test_the_measures_of_weights_reject_a_forgotten_common_frames():
         assert np.isfinite(measure(w)).all()
     with pytest.raises(ValueError, match=r"truth has NaN .* 2 frames"):
         evaluate.weight_error(w, unanswered)
+    controls = evaluate.weight_error(
+        np.zeros((4, 53)), np.full((4, 53), 0.25)
+    )  # any number of shapes
+    np.testing.assert_allclose(controls, np.full(53, 0.25))
+    with pytest.raises(ValueError, match="same shape"):
+        evaluate.weight_error(np.zeros((4, 53)), np.zeros((4, 14)))
     keep = evaluate.common_frames(w, unanswered)  # what the caller forgot: still takes NaN
     assert keep.tolist() == [False, True, True, True, True, False]
     assert np.isfinite(evaluate.jitter(unanswered[keep])).all()

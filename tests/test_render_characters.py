@@ -195,6 +195,22 @@ def test_render_sequence_matches_single_frames():
 
 
 @needs_gl
+def test_a_character_of_53_shapes_renders_its_controls():
+    from retarget_lib.characters import scan_controls
+    from retarget_lib.facekit import thesis_mix_matrix
+
+    controls = scan_controls()
+    smile = one("smile", value=0.6)
+    frames = render.render_sequence(
+        controls, np.stack([np.zeros(53), smile @ thesis_mix_matrix()]), SIZE, progress=False
+    )
+    assert np.array_equal(frames[0], render.render_character("scan", None, SIZE))
+    assert np.abs(frames[1].astype(int) - render.render_character("scan", smile, SIZE)).max() <= 2
+    with pytest.raises(ValueError, match=r"\(T, 53\)"):
+        render.render_sequence(controls, np.zeros((2, 14)), SIZE)
+
+
+@needs_gl
 def test_one_renderer_per_character_and_size():
     render.clear_render_cache()
     for _ in range(3):

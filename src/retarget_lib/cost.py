@@ -35,17 +35,22 @@ _REGION_ROWS = {
 
 
 def check_weights(
-    weights: np.ndarray, name: str = "weights", *, finite: bool = False
+    weights: np.ndarray,
+    name: str = "weights",
+    *,
+    finite: bool = False,
+    shapes: int | None = len(BLENDSHAPES),
 ) -> np.ndarray:
-    """``weights`` as a float64 ``(T, 14)`` array; a clear error naming ``name`` otherwise.
+    """``weights`` as a float64 ``(T, shapes)`` array; a clear error naming ``name`` otherwise.
 
     With ``finite``, rows holding NaN (a method's "no answer") or infinities
     are an error too, for the measures that would otherwise turn them into a
-    NaN result without a word.
+    NaN result without a word. ``shapes=None`` takes any number of columns
+    (the face model's 53 controls, for one).
     """
     w = np.asarray(weights, dtype=np.float64)
-    if w.ndim != 2 or w.shape[1] != len(BLENDSHAPES):
-        raise ValueError(f"{name} must have shape (T, {len(BLENDSHAPES)}), got {w.shape}")
+    if w.ndim != 2 or (shapes is not None and w.shape[1] != shapes):
+        raise ValueError(f"{name} must have shape (T, {shapes or 'K'}), got {w.shape}")
     if finite:
         bad = np.flatnonzero(~np.isfinite(w).all(axis=1))
         if len(bad):

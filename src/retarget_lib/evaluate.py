@@ -85,9 +85,12 @@ def eye_asymmetry(weights: np.ndarray) -> np.ndarray:
 
 
 def weight_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """``(14,)``: the mean absolute difference between estimated and true weights, per blendshape."""
-    e = check_weights(estimate, "estimate", finite=True)
-    t = check_weights(truth, "truth", finite=True)
+    """``(K,)``: the mean absolute difference between estimated and true weights ``(T, K)``, per shape.
+
+    K is the thesis's 14, or any other number of shapes (the face model's 53 controls).
+    """
+    e = check_weights(estimate, "estimate", finite=True, shapes=None)
+    t = check_weights(truth, "truth", finite=True, shapes=None)
     if e.shape != t.shape:
         raise ValueError(
             f"estimate and truth must have the same shape, got {e.shape} and {t.shape}"

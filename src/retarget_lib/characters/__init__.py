@@ -62,6 +62,7 @@ __all__ = [
     "check_weights",
     "driver_mix",
     "load_character",
+    "scan_controls",
     "scanned_head",
     "unity_weights",
 ]
@@ -107,13 +108,13 @@ def unity_weights(weights: object) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Character:
-    """A blendshape character: neutral mesh, 14 deltas, colours and a marker map.
+    """A blendshape character: neutral mesh, its deltas (the thesis's 14), colours and a marker map.
 
     Attributes:
         name: ``"human"``, ``"cartoon"``, ``"beast"``, ``"scan"`` (or your own).
         vertices: (V, 3) float neutral positions, mm, mocap axes (see the module).
         faces: (F, 3) int triangles, counter-clockwise seen from outside.
-        deltas: (14, V, 3) float displacement of every vertex at weight 1.
+        deltas: (K, V, 3) float displacement of every vertex at weight 1, K = len(names).
         colours: (V, 4) uint8 RGBA albedo per vertex.
         marker_vertex: (53,) int vertex of each face marker, ``FACE_MARKERS`` order.
         parts: part name -> vertex indices (``"head"``, ``"eyeball"``, ``"lid_upper_l"``...).
@@ -123,6 +124,9 @@ class Character:
         frame: (2, 3) corners of the box a front camera should frame.
         shading: ``"soft"`` or ``"toon"``, a hint for renderers.
         description: one line for people.
+        names: the blendshape names, in the order of ``deltas``: the thesis's 14
+            (:data:`~retarget_lib.markers.BLENDSHAPES`) unless given
+            (:func:`scan_controls` has the face model's 53 ARKit-style controls).
     """
 
     name: str
@@ -136,13 +140,14 @@ class Character:
     frame: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
     shading: str = "soft"
     description: str = ""
+    names: tuple[str, ...] = BLENDSHAPES
 
     def __post_init__(self) -> None:
         v, d = self.vertices, self.deltas
         if v.ndim != 2 or v.shape[1] != 3:
             raise ValueError(f"vertices must be (V, 3), got {v.shape}")
-        if d.shape != (len(BLENDSHAPES), *v.shape):
-            raise ValueError(f"deltas must be (14, {len(v)}, 3), got {d.shape}")
+        if d.shape != (len(self.names), *v.shape):
+            raise ValueError(f"deltas must be ({len(self.names)}, {len(v)}, 3), got {d.shape}")
         if self.colours.shape != (len(v), 4) or self.colours.dtype != np.uint8:
             raise ValueError(f"colours must be (V, 4) uint8, got {self.colours.shape}")
         if self.marker_vertex.shape != (len(FACE_MARKERS),):
@@ -155,29 +160,29 @@ class Character:
         return len(self.vertices)
 
     def pose(self, weights: object) -> np.ndarray:
-        """Vertices for weights (14,) -> (V, 3), or (T, 14) -> (T, V, 3)."""
-        w = check_weights(weights)
-        flat = self.deltas.reshape(len(BLENDSHAPES), -1)
+        """Vertices for weights (K,) -> (V, 3), or (T, K) -> (T, V, 3)."""
+        w = check_weights(weights, len(self.names))
+        flat = self.deltas.reshape(len(self.names), -1)
         out = self.vertices.reshape(-1) + w @ flat
         return out.reshape(*w.shape[:-1], *self.vertices.shape)
 
     def marker_positions(self, weights: object = None) -> np.ndarray:
-        """The 53 marker vertices: (53, 3) at neutral or for (14,), (T, 53, 3) for (T, 14)."""
+        """The 53 marker vertices: (53, 3) at neutral or for (K,), (T, 53, 3) for (T, K)."""
         idx = self.marker_vertex
         if weights is None:
             return self.vertices[idx].copy()
-        w = check_weights(weights)
-        d = self.deltas[:, idx].reshape(len(BLENDSHAPES), -1)
+        w = check_weights(weights, len(self.names))
+        d = self.deltas[:, idx].reshape(len(self.names), -1)
         out = self.vertices[idx].reshape(-1) + w @ d
         return out.reshape(*w.shape[:-1], len(idx), 3)
 
     def marker_deltas(self) -> np.ndarray:
-        """(14, 53, 3) displacement of each marker vertex at weight 1: a marker rig."""
+        """(K, 53, 3) displacement of each marker vertex at weight 1: a marker rig."""
         return self.deltas[:, self.marker_vertex].copy()
 
     def unity_weights(self, weights: object) -> np.ndarray:
         """``weights`` x 100, the range of Unity blendshapes (see :func:`unity_weights`)."""
-        return unity_weights(weights)
+        return check_weights(weights, len(self.names)) * UNITY_SCALE
 
     def to_trimesh(self, weights: object = None) -> trimesh.Trimesh:
         """The (posed) mesh as a ``trimesh.Trimesh`` with vertex colours (not merged or fixed)."""
@@ -193,7 +198,7 @@ class Character:
     def __repr__(self) -> str:
         return (
             f"Character({self.name!r}, {self.n_vertices} vertices, {len(self.faces)} faces, "
-            f"{len(BLENDSHAPES)} blendshapes)"
+            f"{len(self.names)} blendshapes)"
         )
 
 
@@ -261,6 +266,14 @@ def load_character(name: str) -> Character:
 def driver_mix() -> dict[str, dict[str, float]]:
     """Each blendshape's mix of drivers (for documentation and tests)."""
     return {k: dict(v) for k, v in MIX.items()}
+
+
+@cache
+def scan_controls() -> Character:
+    """The ``scan`` character with the face model's 53 controls as its blendshapes (ARKit names)."""
+    from ._scan import scan_controls as build
+
+    return build()
 
 
 def scanned_head(identity: np.ndarray, name: str = "scanned actor") -> Character:

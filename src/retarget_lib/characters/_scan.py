@@ -31,7 +31,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..facekit import CONTROL, FaceModel, load_face_model, thesis_mix_matrix
+from ..facekit import ARKIT_NAMES, CONTROL, FaceModel, load_face_model, thesis_mix_matrix
 from ..markers import FACE_MARKERS
 from . import Character
 from ._mesh import smoothstep
@@ -204,3 +204,20 @@ def scanned_head(identity: np.ndarray, name: str = "scanned actor") -> Character
     verts = load_face_model().head(identity)
     verts.setflags(write=False)
     return replace(base, name=name, vertices=verts, mirror=None)
+
+
+def scan_controls() -> Character:
+    """The scan character with the model's 53 expression controls as its blendshapes.
+
+    Same mesh, colours, parts and markers as :func:`scan`; ``deltas`` are
+    the ``expression_deltas`` themselves and ``names`` the controls' ARKit
+    names (:data:`~retarget_lib.facekit.ARKIT_NAMES`), so engines that
+    know ARKit's shapes can drive it. The eyes do not move here either.
+    """
+    from dataclasses import replace
+
+    from . import load_character
+
+    deltas = np.asarray(load_face_model().expression_deltas, dtype=np.float64)
+    deltas.setflags(write=False)
+    return replace(load_character("scan"), deltas=deltas, names=ARKIT_NAMES)

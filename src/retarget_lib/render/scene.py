@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
+from ..markers import BLENDSHAPES
 from .gl import _delete_offscreen, import_pyrender
 
 if TYPE_CHECKING:
@@ -114,8 +115,10 @@ def _as_character(character: Character | str) -> Character:
     return character
 
 
-def _weights(weights: object, *, clip: bool, frames: bool) -> np.ndarray | None:
-    """Checked blendshape weights, (14,) for one frame or (T, 14) for a sequence."""
+def _weights(
+    weights: object, *, clip: bool, frames: bool, n: int = len(BLENDSHAPES)
+) -> np.ndarray | None:
+    """Checked blendshape weights, (n,) for one frame or (T, n) for a sequence."""
     from ..characters import check_weights
 
     if weights is None:
@@ -123,11 +126,13 @@ def _weights(weights: object, *, clip: bool, frames: bool) -> np.ndarray | None:
     w = np.asarray(weights, dtype=float)
     if clip:
         w = np.clip(w, 0.0, 1.0)
-    w = check_weights(w)
+    w = check_weights(w, n)
     if frames and w.ndim != 2:
-        raise ValueError(f"weights must be (T, 14) for a sequence, got {w.shape}")
+        raise ValueError(f"weights must be (T, {n}) for a sequence, got {w.shape}")
     if not frames and w.ndim != 1:
-        raise ValueError(f"weights must be (14,) for one frame, got {w.shape}; see render_sequence")
+        raise ValueError(
+            f"weights must be ({n},) for one frame, got {w.shape}; see render_sequence"
+        )
     return w
 
 
@@ -342,7 +347,7 @@ def render_character(
     """
     ch = _as_character(character)
     wh = _check_size(size)
-    w = _weights(weights, clip=clip, frames=False)
+    w = _weights(weights, clip=clip, frames=False, n=len(ch.names))
     bg = _check_background(background)
     stage = _stage(ch, wh)
     stage.set_view(camera or Camera(), bg)
@@ -374,7 +379,7 @@ def render_sequence(
     ch = _as_character(character)
     wh = _check_size(size)
     # No None check here: weights=None fails in len() below, as it always has.
-    w = cast(np.ndarray, _weights(weights, clip=clip, frames=True))
+    w = cast(np.ndarray, _weights(weights, clip=clip, frames=True, n=len(ch.names)))
     bg = _check_background(background)
     stage = _stage(ch, wh)
     stage.set_view(camera or Camera(), bg)
@@ -397,7 +402,7 @@ def render_naive(
     """
     ch = _as_character(character)
     wh = _check_size(size)
-    w = _weights(weights, clip=False, frames=False)
+    w = _weights(weights, clip=False, frames=False, n=len(ch.names))
     stage = _Stage(ch, wh)
     try:
         stage.set_view(Camera(), _check_background(None))
