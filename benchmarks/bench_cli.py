@@ -13,7 +13,8 @@ package, like ``ezc3d``, stops where the C3D header's 16-bit frame count
 ends; ``retarget_lib.capture`` reads the rest from the data block). Each side is run once to warm up, then
 three times in turn; the best of each is reported.
 
-Run: ``python benchmarks/bench_cli.py`` (``--frames`` to change the length).
+Run: ``python benchmarks/bench_cli.py`` (``--frames`` to change the length,
+``--shapes arkit`` for the 53 ARKit-style controls, which the target does not cover).
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ def _read_with_c3d(path: Path) -> np.ndarray:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=72_000)
+    parser.add_argument("--shapes", choices=cli.SHAPES, default="thesis",
+                        help="the shapes solved for (the target is for the thesis's 14)")  # fmt: skip
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -78,6 +81,8 @@ def main() -> None:
             str(folder / "take.csv"),
             "-o",
             str(folder / "take.glb"),
+            "--shapes",
+            args.shapes,
             "-q",
         ]
 
@@ -99,7 +104,7 @@ def main() -> None:
         sizes = {p.suffix: p.stat().st_size / 1e6 for p in folder.glob("take.*")}
     print(f"capture: {args.frames} frames ({args.frames / 120 / 60:.1f} min), C3D {sizes['.c3d']:.0f} MB; "
           f"the two readers agree to {diff:.1e} mm")  # fmt: skip
-    print(f"retarget solve -> CSV ({sizes['.csv']:.1f} MB) and .glb ({sizes['.glb']:.1f} MB), best of 3: "
+    print(f"retarget solve --shapes {args.shapes} -> CSV ({sizes['.csv']:.1f} MB) and .glb ({sizes['.glb']:.1f} MB), best of 3: "
           f"{best['solve']:.2f} s (target <= {TARGET_S:g} s, {TARGET_S / best['solve']:.1f}x headroom)")  # fmt: skip
     print(f"baseline, only reading the file with the c3d package (its first 65,535 frames), best of 3: "
           f"{best['read']:.2f} s")  # fmt: skip

@@ -17,9 +17,19 @@ import trimesh
 
 from retarget_lib import synth
 from retarget_lib.capture import CaptureError, read_capture, read_mapping, remove_head_motion
-from retarget_lib.export import write_c3d, write_weights_csv
+from retarget_lib.characters import load_character, scan_controls
+from retarget_lib.export import (
+    LIVE_LINK_FACE,
+    WeightsFileError,
+    read_weights_csv,
+    write_c3d,
+    write_live_link_csv,
+    write_weights_csv,
+)
+from retarget_lib.facekit import ARKIT_NAMES, CONTROL
 from retarget_lib.iemocap import Mocap, write_mocap
-from retarget_lib.markers import BLENDSHAPES, MARKERS
+from retarget_lib.markers import BLENDSHAPES, MARKERS, neutral_layout
+from retarget_lib.rig import Rig, read_rig
 
 ROOT = Path(__file__).resolve().parents[1]
 VALIDATOR = Path(sys.prefix) / "node" / "node_modules" / "gltf-validator"
@@ -242,3 +252,219 @@ def test_bad_input_exits_2_and_leaves_no_output(tmp_path, take):
     assert done.returncode == 2 and f"frames 1 to {len(take)}" in done.stderr
     assert not out.exists() and not list(tmp_path.glob(".x.csv*"))
     assert _retarget("--help").returncode == 0
+
+
+def test_live_link_face_csv_has_the_apps_layout_and_reads_back(tmp_path):
+    controls = np.random.default_rng(1).random((300, 53))
+    controls[:, CONTROL["browInnerUp_R"]] = controls[:, CONTROL["browInnerUp_L"]]  # one ARKit shape
+    controls[:, CONTROL["cheekPuff_R"]] = controls[:, CONTROL["cheekPuff_L"]]
+    path = write_live_link_csv(tmp_path / "take.csv", np.arange(300) / 120, controls, 120.0)
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:2] == ["Timecode", "BlendShapeCount"] and len(header) == 63
+    assert header[2:5] == ["EyeBlinkLeft", "EyeLookDownLeft", "EyeLookInLeft"]
+    assert header[53] == "TongueOut" and header[-1] == "RightEyeRoll"
+    first, last = lines[1].split(","), lines[-1].split(",")
+    assert first[:2] == ["00:00:00:00.000", "61"] and last[0] == "00:00:02:59.000"
+    assert float(first[2]) == pytest.approx(controls[0, CONTROL["eyeBlink_L"]], abs=1e-8)
+    column = dict(
+        zip(LIVE_LINK_FACE, np.array([r.split(",")[2:] for r in lines[1:]], float).T, strict=True)
+    )
+    np.testing.assert_allclose(
+        column["BrowInnerUp"], controls[:, CONTROL["browInnerUp_L"]], atol=1e-8
+    )
+    assert not column["TongueOut"].any() and not column["HeadYaw"].any()
+    time, back, names = read_weights_csv(path)  # the rate from the frame numbers: 120
+    assert names == ARKIT_NAMES
+    np.testing.assert_allclose(time, np.arange(300) / 120, atol=1e-9)
+    np.testing.assert_allclose(back, controls, atol=1e-8)
+    with pytest.raises(ValueError, match=r"controls \(T, 53\)"):
+        write_live_link_csv(tmp_path / "bad.csv", np.arange(3), np.zeros((2, 53)), 120.0)
+
+
+def test_a_weights_csv_that_cannot_be_read_names_the_file_and_line(tmp_path):
+    path = write_weights_csv(tmp_path / "w.csv", np.arange(4) / 120, np.full((4, 14), 0.5))
+    time, back, names = read_weights_csv(path)
+    assert (
+        names == BLENDSHAPES
+        and np.allclose(back, 0.5)
+        and np.allclose(time, np.arange(4) / 120, atol=1e-6)
+    )
+    lines = path.read_text().splitlines()
+    (tmp_path / "short.csv").write_text("\n".join([*lines[:3], "0.5,1,2"]) + "\n")
+    with pytest.raises(
+        WeightsFileError, match=r"short\.csv, line 4: 3 values where the header has 15"
+    ):
+        read_weights_csv(tmp_path / "short.csv")
+    (tmp_path / "head.csv").write_text("t,a,b\n1,2,3\n")
+    with pytest.raises(WeightsFileError, match=r"head\.csv, line 1: expected the header"):
+        read_weights_csv(tmp_path / "head.csv")
+    (tmp_path / "word.csv").write_text("\n".join([lines[0], "0," + ",".join(["x"] * 14)]) + "\n")
+    with pytest.raises(WeightsFileError, match=r"word\.csv, line 2: could not convert"):
+        read_weights_csv(tmp_path / "word.csv")
+    live = write_live_link_csv(tmp_path / "live.csv", np.arange(5) / 60, np.zeros((5, 53)), 60.0)
+    with pytest.raises(WeightsFileError, match="under a second does not show its frame rate"):
+        read_weights_csv(live)
+    assert read_weights_csv(live, fps=60.0)[0][-1] == pytest.approx(4 / 60)
+
+
+def test_arkit_shapes_give_live_link_face_csv_and_a_glb_of_53_targets(tmp_path, take):
+    capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 480)))
+    out_csv, out_glb = tmp_path / "arkit.csv", tmp_path / "arkit.glb"
+    done = _retarget(
+        "solve", str(capture), "--shapes", "arkit", "-o", str(out_csv), "-o", str(out_glb)
+    )
+    assert done.returncode == 0, done.stderr
+    time, controls, names = read_weights_csv(out_csv)
+    assert names == ARKIT_NAMES and controls.shape == (480, 53) and controls.max() > 0.05
+    np.testing.assert_allclose(time, take.time[:480], atol=1e-6)
+    mesh = pygltflib.GLTF2().load(str(out_glb)).meshes[0]
+    assert mesh.extras["targetNames"] == list(ARKIT_NAMES) and len(mesh.primitives[0].targets) == 53
+    done = _retarget(
+        "solve", str(capture), "--shapes", "arkit", "--character", "human", "-o", str(out_glb)
+    )
+    assert done.returncode == 2 and "exist on 'scan' only" in done.stderr
+    again = _retarget("render", str(out_csv), "-o", str(tmp_path / "back.glb"))
+    assert again.returncode == 0, again.stderr
+    back = pygltflib.GLTF2().load(str(tmp_path / "back.glb"))
+    assert back.meshes[0].extras["targetNames"] == list(ARKIT_NAMES)
+    assert back.accessors[back.animations[0].samplers[0].output].count == 480 * 53
+
+
+def test_the_solve_with_a_ridge_of_the_scan_controls_is_the_cli_s(tmp_path, take):
+    from retarget_lib.clean import clean
+    from retarget_lib.cli import ARKIT_RIDGE, neutral_frame
+    from retarget_lib.solve import solve
+
+    short = take.take(slice(0, 240))
+    out = tmp_path / "a.csv"
+    done = _retarget("solve", str(write_c3d(tmp_path / "t.c3d", short)), "--head-removed",
+                     "--shapes", "arkit", "-o", str(out), "-q")  # fmt: skip
+    assert done.returncode == 0 and done.stderr == ""
+    face = clean(short)[0].face
+    ch = scan_controls()
+    rig = Rig.from_character(
+        face[neutral_frame(face)], ch.marker_deltas(), ch.marker_positions(), ch.names
+    )
+    expected = solve(face, rig, ridge=ARKIT_RIDGE)
+    for stem in ("browInnerUp", "cheekPuff"):  # one ARKit shape each: the CSV has their mean
+        pair = [CONTROL[f"{stem}_L"], CONTROL[f"{stem}_R"]]
+        expected[:, pair] = expected[:, pair].mean(axis=1, keepdims=True)
+    np.testing.assert_allclose(read_weights_csv(out)[1], expected, atol=2e-3)  # C3D's float32
+
+
+def _calibration_take() -> tuple[Mocap, dict[str, list[int]], Rig]:
+    """The human character's rig held in each pose, its rig, and the held frames as 1-based spans.
+
+    Each pose is held for 40 frames and reached from the last in 90 (a face
+    cannot jump, and the cleaning would take a jump for a fault).
+    """
+    character = load_character("human")
+    rig = Rig.from_character(
+        neutral_layout()[:53], character.marker_deltas(), character.marker_positions()
+    )
+    held = [np.zeros(14)] + [np.eye(14)[i] for i in range(14)]
+    ramp = np.linspace(0.0, 1.0, 90, endpoint=False)[:, None]
+    parts, poses = [], {}
+    for i, (name, w) in enumerate(zip(("neutral", *BLENDSHAPES), held, strict=True)):
+        if i:
+            parts.append(held[i - 1] + ramp * (w - held[i - 1]))
+        start = sum(len(p) for p in parts)
+        parts.append(np.tile(w, (40, 1)))
+        poses[name] = [start + 1, start + 40]
+    weights = np.concatenate(parts)
+    head = np.tile(neutral_layout()[53:], (len(weights), 1, 1))
+    xyz = np.concatenate([rig.reconstruct(weights), head], axis=1)
+    frame = np.arange(1, len(xyz) + 1)
+    return Mocap(frame, (frame - 1) / 120, xyz), poses, rig
+
+
+def test_calibrate_writes_the_rig_that_solve_reads(tmp_path, take):
+    capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 600)))
+    rig_file, direct, via = tmp_path / "rig.npz", tmp_path / "direct.csv", tmp_path / "via.csv"
+    assert _retarget("calibrate", str(capture), "-o", str(rig_file), "-q").returncode == 0
+    rig, about = read_rig(rig_file)
+    assert (
+        rig.names == BLENDSHAPES and about["from"] == "character" and about["character"] == "scan"
+    )
+    assert _retarget("solve", str(capture), "-o", str(direct), "-q").returncode == 0
+    assert (
+        _retarget("solve", str(capture), "--rig", str(rig_file), "-o", str(via), "-q").returncode
+        == 0
+    )
+    assert direct.read_bytes() == via.read_bytes()
+    bad = _retarget("solve", str(capture), "--rig", str(tmp_path / "none.npz"), "-o", str(via))
+    assert bad.returncode == 2 and "none.npz: no such rig file" in bad.stderr
+
+
+def test_calibrate_from_held_poses_recovers_the_rig(tmp_path):
+    mocap, poses, truth = _calibration_take()
+    capture = write_c3d(tmp_path / "calib.c3d", mocap)
+    spans = tmp_path / "poses.json"
+    spans.write_text(json.dumps(poses))
+    out = tmp_path / "rig.npz"
+    done = _retarget(
+        "calibrate", str(capture), "--head-removed", "--poses", str(spans), "-o", str(out)
+    )
+    assert done.returncode == 0, done.stderr
+    rig, about = read_rig(out)
+    assert about["from"] == "poses"
+    np.testing.assert_allclose(rig.neutral, truth.neutral, atol=1e-3)  # C3D's float32
+    np.testing.assert_allclose(rig.deltas, truth.deltas, atol=2e-3)
+    for broken, message in (
+        ({k: v for k, v in poses.items() if k != "smile"}, "no frames for smile"),
+        ({**poses, "grin": [1, 2]}, "unknown pose 'grin'"),
+        ({**poses, "smile": [5, 10_000]}, "pose 'smile': [5, 10000] is not a [first, last] pair of frames between 1 and 1860"),
+    ):  # fmt: skip
+        spans.write_text(json.dumps(broken))
+        done = _retarget(
+            "calibrate", str(capture), "--head-removed", "--poses", str(spans), "-o", str(out)
+        )
+        assert done.returncode == 2 and "poses.json: " in done.stderr and message in done.stderr, (
+            done.stderr
+        )
+
+
+def test_the_rbfn_command_retargets_with_the_books_rbfn(tmp_path, take):
+    capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 360)))
+    out = tmp_path / "rbfn.csv"
+    done = _retarget("rbfn", str(capture), "-o", str(out), "--scale", "unit")
+    assert done.returncode == 0, done.stderr
+    assert "by the RBFN" in done.stderr
+    _, weights, names = read_weights_csv(out)
+    assert names == BLENDSHAPES and weights.shape == (360, 14) and weights.std(axis=0).max() > 0.01
+
+
+EXTRAS_MODULES = ("pyrender", "jupyter_book", "sphinx_exercise", "ipykernel", "nbclient", "nbformat",
+                  "pytest", "nbval", "hypothesis", "mypy", "playwright", "c3d", "pygltflib")  # fmt: skip
+"""What ``pip install .`` does not bring: the book's and the tests' extras, and pyrender
+(installed by the set-up with --no-deps)."""
+
+
+def test_the_command_needs_none_of_the_extras(tmp_path, take):
+    """``pip install .`` gives a working command: run it with the extras' modules unimportable."""
+    capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 240)))
+    blocker = (
+        "import sys, importlib.abc\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        f"        if name.split('.')[0] in {EXTRAS_MODULES!r}:\n"
+        "            raise ImportError(f'{name} is blocked: not installed by pip install .')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from retarget_lib.cli import main\n"
+        "raise SystemExit(main(sys.argv[1:]))\n"
+    )
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-c", blocker, *args], capture_output=True, text=True, cwd=ROOT)  # fmt: skip
+
+    for command in (["info", str(capture)], ["calibrate", str(capture), "-o", str(tmp_path / "r.npz")],
+                    ["solve", str(capture), "-o", str(tmp_path / "a.csv"), "-o", str(tmp_path / "a.glb")],
+                    ["solve", str(capture), "--shapes", "arkit", "-o", str(tmp_path / "k.csv")]):  # fmt: skip
+        done = run(*command)
+        assert done.returncode == 0, (command, done.stderr)
+    video = run("solve", str(capture), "-o", str(tmp_path / "a.mp4"))
+    assert video.returncode == 1 and "pip install --no-deps pyrender==0.1.45" in video.stderr
+    assert (
+        "solve:" not in video.stderr and not (tmp_path / "a.mp4").exists()
+    )  # refused before solving

@@ -87,6 +87,53 @@ def read_mapping(path: str | Path) -> dict[str, str]:
     return out
 
 
+def read_poses(path: str | Path, n_frames: int, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The frames of a calibration take where the actor holds each pose, from JSON or TOML.
+
+    Each of ``"neutral"`` and ``names`` maps to a ``[first, last]`` pair of
+    1-based frame numbers (inclusive) or a list of such pairs, for example
+    ``{"neutral": [1, 240], "smile": [[300, 360], [900, 950]], ...}``.
+    Returns 0-based row indices per pose (as
+    :meth:`~retarget_lib.rig.Rig.from_calibration` takes them).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+        raw = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
+    except OSError as e:
+        raise CaptureError(f"{path}: cannot read the poses ({e.strerror})") from None
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        raise CaptureError(f"{path}: not valid {path.suffix[1:].upper()}: {e}") from None
+    if not isinstance(raw, dict):
+        raise CaptureError(f"{path}: poses are a table of 'pose name' = [first, last] frames")
+    expected = ("neutral", *names)
+    unknown = sorted(set(raw) - set(expected))
+    missing = [n for n in expected if n not in raw]
+    if unknown or missing:
+        raise CaptureError(
+            f"{path}: "
+            + "; ".join(
+                ([f"unknown pose {', '.join(map(repr, unknown))}"] if unknown else [])
+                + ([f"no frames for {', '.join(missing)}"] if missing else [])
+            )
+            + f" (expected {', '.join(expected)})"
+        )
+    out: dict[str, np.ndarray] = {}
+    for pose, spans in raw.items():
+        pairs = spans if spans and isinstance(spans[0], list) else [spans]
+        rows = []
+        for pair in pairs:
+            ok = isinstance(pair, list) and len(pair) == 2 and all(type(f) is int for f in pair)
+            if not ok or not 1 <= pair[0] <= pair[1] <= n_frames:
+                raise CaptureError(
+                    f"{path}: pose {pose!r}: {pair!r} is not a [first, last] pair of frames "
+                    f"between 1 and {n_frames}"
+                )
+            rows.append(np.arange(pair[0] - 1, pair[1]))
+        out[pose] = np.concatenate(rows)
+    return out
+
+
 def _bare(name: str) -> str:
     """A marker label without blanks or a subject prefix (C3D and TRC often write ``Actor:LBRO1``)."""
     return name.strip().rsplit(":", 1)[-1]

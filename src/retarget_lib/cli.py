@@ -6,8 +6,14 @@ Examples::
     retarget solve take.c3d -o take.csv             # 14 weights per frame, Unity's 0-100
     retarget solve take.c3d -o take.glb             # the scan character, animated
     retarget solve take.c3d -o take.csv -o take.glb # both from one solve
+    retarget solve take.c3d --shapes arkit -o take_arkit.csv  # Live Link Face's CSV
     retarget solve take.trc --units cm --mapping names.toml -o take.csv --scale unit
     retarget solve take.c3d --neutral-frame 120 --character human -o take.mp4
+    retarget calibrate take.c3d -o rig.npz          # the rig, to reuse or inspect
+    retarget calibrate calib.c3d --poses poses.json -o rig.npz  # from held poses
+    retarget solve take.c3d --rig rig.npz -o take.csv
+    retarget rbfn take.c3d -o take_rbfn.csv         # the book's RBFN (section 6)
+    retarget rnn take.c3d -o take_rnn.csv           # the book's final RNN (section 5.3.9)
     retarget render take.csv --character cartoon -o take.mp4
 
 ``solve`` reads the capture (C3D, TRC, CSV or IEMOCAP text; other marker sets
@@ -20,6 +26,15 @@ by default, the frame nearest the per-coordinate median of the whole take
 (a face rests more than it does anything else). The extension of ``-o``
 picks the output: ``.csv`` (time and 14 weights), ``.glb`` (a character
 with morph targets and the weights as animation) or ``.mp4`` (a preview).
+``--shapes arkit`` solves for the face model's 53 ARKit-style controls
+instead (with a small ridge, see ``--ridge``) and writes Live Link Face's
+CSV, a ``.glb`` with those 53 morph targets, or a preview.
+
+``calibrate`` writes the rig ``solve`` would build, or, with ``--poses``, the
+rig of a calibration take in which the actor holds each blendshape.
+``rbfn`` and ``rnn`` run the book's learned methods, trained on the book's
+session, on the capture moved onto that actor's face
+(:mod:`retarget_lib.learned`).
 
 Exit status: 0 on success, 2 on bad input (with a message naming the file,
 the line or frame, or the marker), 1 on any other failure. An output file is
@@ -37,9 +52,22 @@ from pathlib import Path
 import numpy as np
 
 from .capture import FORMATS, UNITS_MM, CaptureError, read_capture, remove_head_motion
+from .export import WeightsFileError
+from .iemocap import Mocap
+from .rig import Rig, RigFileError
 
 OUTPUTS = (".csv", ".glb", ".mp4")
 """The output formats of ``retarget solve``, by extension."""
+
+SHAPES = ("thesis", "arkit")
+"""What ``--shapes`` solves for: the thesis's 14 blendshapes or the face model's 53 controls."""
+
+ARKIT_RIDGE = 3.0
+"""The default ``--ridge`` (mm^2) of ``--shapes arkit``: of 0, 0.3, 1, 3, 10 and 30 it gave
+the smallest mean error against the true controls on every 8th frame of the scanned
+actor's first dialog (the book page measures it on another dialog)."""
+
+_CHUNK = 8192  # frames per step of the solve's progress bar
 
 
 class UsageError(ValueError):
@@ -52,11 +80,54 @@ def neutral_frame(faces: np.ndarray) -> int:
     return int(np.argmin(np.sqrt(((faces - median) ** 2).sum(axis=2).mean(axis=1))))
 
 
-def _capture(args: argparse.Namespace):
+def _say(args: argparse.Namespace, line: str) -> None:
+    if not args.quiet:
+        print(line, file=sys.stderr)
+
+
+def _cleaned(args: argparse.Namespace) -> tuple[Mocap, int]:
+    """The capture read, with head motion removed, cleaned; and its 0-based neutral frame."""
+    from .clean import clean
+
     mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
     if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
         mocap = remove_head_motion(mocap)
-    return mocap
+    cleaned, _ = clean(mocap)
+    n = neutral_frame(cleaned.face) if args.neutral_frame is None else args.neutral_frame - 1
+    if not 0 <= n < len(cleaned):
+        raise UsageError(
+            f"--neutral-frame {args.neutral_frame}: the capture has frames 1 to {len(cleaned)}"
+        )
+    return cleaned, n
+
+
+def _names(shapes: str) -> tuple[str, ...]:
+    from .facekit import ARKIT_NAMES
+    from .markers import BLENDSHAPES
+
+    return ARKIT_NAMES if shapes == "arkit" else BLENDSHAPES
+
+
+def _character(args: argparse.Namespace, names: tuple[str, ...]):
+    """The character of ``--character`` with the blendshapes ``names``."""
+    from .characters import load_character, scan_controls
+    from .markers import BLENDSHAPES
+
+    if names == BLENDSHAPES:
+        return load_character(args.character or "scan")
+    if args.character not in (None, "scan"):
+        raise UsageError(
+            f"--character {args.character}: the 53 ARKit controls exist on 'scan' only"
+        )
+    return scan_controls()
+
+
+def _built_rig(args: argparse.Namespace, face: np.ndarray) -> Rig:
+    """The thesis's rig: the character's shapes at the marker points on the neutral ``face``."""
+    character = _character(args, _names(args.shapes))
+    return Rig.from_character(
+        face, character.marker_deltas(), character.marker_positions(), character.names
+    )
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -76,53 +147,135 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _solve(args: argparse.Namespace) -> int:
-    from .characters import load_character
+class MissingRendererError(RuntimeError):
+    """An MP4 asked for where pyrender cannot run (exit status 1, before any work is done)."""
+
+
+def _check_outputs(outputs: list[Path], allowed: tuple[str, ...] = OUTPUTS) -> None:
+    """Refuse an unknown extension, and an ``.mp4`` where pyrender cannot be imported, up front."""
+    for out in outputs:
+        if out.suffix.lower() not in allowed:
+            raise UsageError(f"-o {out}: the extension must be one of {allowed}")
+    videos = [out for out in outputs if out.suffix.lower() == ".mp4"]
+    if videos:
+        from .render import RenderUnavailableError
+        from .render.gl import import_pyrender
+
+        try:
+            import_pyrender()
+        except RenderUnavailableError as e:
+            raise MissingRendererError(
+                f"-o {videos[0]}: an MP4 preview renders with pyrender, which is missing here: {e}. "
+                "scripts/setup.sh installs it; after `pip install .` run "
+                "`pip install --no-deps pyrender==0.1.45` (the README says why --no-deps)"
+            ) from None
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from .capture import read_poses
     from .clean import clean
-    from .rig import Rig
+    from .markers import BLENDSHAPES
+    from .rig import write_rig
+
+    _check_outputs([args.output], (".npz",))
+    if args.poses is None:
+        cleaned, n = _cleaned(args)
+        rig = _built_rig(args, cleaned.face[n])
+        about = {"from": "character", "character": args.character or "scan", "neutral_frame": n + 1}
+    else:
+        if args.shapes != "thesis":
+            raise UsageError("--poses: a calibration take holds the thesis's 14 shapes only")
+        mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
+        if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
+            mocap = remove_head_motion(mocap)
+        poses = read_poses(args.poses, len(mocap), BLENDSHAPES)
+        try:
+            rig = Rig.from_calibration(clean(mocap)[0], poses)
+        except ValueError as e:
+            raise UsageError(f"{args.capture}: {e}") from None
+        about = {"from": "poses", "poses": str(args.poses)}
+    write_rig(args.output, rig, {"capture": str(args.capture), "shapes": args.shapes, **about})
+    _say(
+        args, f"{args.capture} -> {args.output}: a rig of {len(rig.names)} shapes ({about['from']})"
+    )
+    return 0
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from tqdm.auto import tqdm
+
+    from .rig import read_rig
     from .solve import solve
 
-    outputs = [Path(o) for o in args.output]
-    for out in outputs:
-        if out.suffix.lower() not in OUTPUTS:
-            raise UsageError(f"-o {out}: the extension must be one of {OUTPUTS}")
+    outputs = list(args.output)
+    _check_outputs(outputs)
     t0 = time.perf_counter()
-    mocap = _capture(args)
-    cleaned, _ = clean(mocap)
+    cleaned, n = _cleaned(args)
     faces = cleaned.face
-    n = neutral_frame(faces) if args.neutral_frame is None else args.neutral_frame - 1
-    if not 0 <= n < len(faces):
-        raise UsageError(
-            f"--neutral-frame {args.neutral_frame}: the capture has frames 1 to {len(faces)}"
-        )
-    rig_from = load_character("scan")
-    rig = Rig.from_character(faces[n], rig_from.marker_deltas(), rig_from.marker_positions())
-    weights = solve(faces, rig)
+    if args.rig is not None:
+        rig, _ = read_rig(args.rig)
+        if rig.names != _names(args.shapes):
+            shapes = "arkit" if rig.names == _names("arkit") else None
+            if shapes is None:
+                raise UsageError(
+                    f"--rig {args.rig}: its shapes are neither the thesis's nor ARKit's"
+                )
+            args.shapes = shapes
+    else:
+        rig = _built_rig(args, faces[n])
+    ridge = (
+        args.ridge if args.ridge is not None else (ARKIT_RIDGE if args.shapes == "arkit" else 0.0)
+    )
+    weights = np.empty((len(faces), len(rig.names)))
+    with tqdm(total=len(faces), unit="frame", desc="solve", disable=args.quiet) as bar:
+        for lo in range(0, len(faces), _CHUNK):
+            part = slice(lo, lo + _CHUNK)
+            weights[part] = solve(faces[part], rig, args.method, ridge=ridge)
+            bar.update(len(weights[part]))
     for out in outputs:
         _write(out, args, cleaned.time, weights, cleaned.fps)
-    if not args.quiet:
-        print(f"{args.capture} -> {', '.join(map(str, outputs))}: {len(faces)} frames, "
-              f"neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s", file=sys.stderr)  # fmt: skip
+    _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(faces)} frames, "
+               f"neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
+    return 0
+
+
+def _learned(args: argparse.Namespace) -> int:
+    from .learned import learned_weights
+
+    outputs = list(args.output)
+    _check_outputs(outputs)
+    t0 = time.perf_counter()
+    cleaned, n = _cleaned(args)
+    faces = cleaned.face
+    weights = learned_weights(args.command, faces, faces[n], progress=not args.quiet,
+                              note=lambda line: _say(args, line))  # fmt: skip
+    args.shapes = "thesis"
+    for out in outputs:
+        _write(out, args, cleaned.time, weights, cleaned.fps)
+    _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(faces)} frames by the "
+               f"{args.command.upper()}, neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
     return 0
 
 
 def _write(
     out: Path, args: argparse.Namespace, time_s: np.ndarray, weights: np.ndarray, fps: float
 ) -> None:
-    from .characters import load_character
-    from .export import write_glb, write_weights_csv
+    from .export import write_glb, write_live_link_csv, write_weights_csv
 
+    names = _names(args.shapes)
     suffix = out.suffix.lower()
-    if suffix == ".csv":
+    if suffix == ".csv" and args.shapes == "arkit":
+        write_live_link_csv(out, time_s, weights, fps)
+    elif suffix == ".csv":
         write_weights_csv(out, time_s, weights, args.scale)
     elif suffix == ".glb":
-        write_glb(out, load_character(args.character), weights, fps)
+        write_glb(out, _character(args, names), weights, fps)
     else:
         from .render import render_sequence, write_mp4
         from .store import written_atomically
 
         step = max(1, round(fps / args.video_fps))
-        frames = render_sequence(args.character, weights[::step], (args.size, args.size),
+        frames = render_sequence(_character(args, names), weights[::step], (args.size, args.size),
                                  progress=not args.quiet)  # fmt: skip
         with written_atomically(out) as tmp:
             write_mp4(frames, tmp.with_suffix(".mp4"), fps=fps / step)
@@ -130,30 +283,23 @@ def _write(
 
 
 def _render(args: argparse.Namespace) -> int:
-    from .markers import BLENDSHAPES
+    from .export import read_weights_csv
+    from .facekit import ARKIT_NAMES
 
-    path = Path(args.weights)
-    outputs = [Path(o) for o in args.output]
+    outputs = list(args.output)
+    _check_outputs(outputs, (".mp4", ".glb"))
+    time_s, weights, names = read_weights_csv(args.weights, args.fps)
+    args.shapes = "arkit" if names == ARKIT_NAMES else "thesis"
+    fps = 1.0 / float(np.median(np.diff(time_s))) if len(time_s) > 1 else args.video_fps
     for out in outputs:
-        if out.suffix.lower() not in (".mp4", ".glb"):
-            raise UsageError(f"-o {out}: render writes .mp4 or .glb")
-    try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-        header = path.read_text().splitlines()[0].split(",")
-    except (OSError, ValueError, IndexError) as e:
-        raise UsageError(f"{path}: not a weights CSV of `retarget solve` ({e})") from None
-    if header != ["time", *BLENDSHAPES] or table.shape[1] != 15 or len(table) < 1:
-        raise UsageError(f"{path}, line 1: expected the header time,{','.join(BLENDSHAPES)}")
-    weights = table[:, 1:] / (100.0 if table[:, 1:].max() > 1.0 else 1.0)
-    fps = 1.0 / float(np.median(np.diff(table[:, 0]))) if len(table) > 1 else args.video_fps
-    for out in outputs:
-        _write(out, args, table[:, 0], weights, fps)
+        _write(out, args, time_s, weights, fps)
     return 0
 
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser of ``retarget`` (its ``--help`` shows the examples)."""
     from .characters import CHARACTERS
+    from .solve import METHODS
 
     top = argparse.ArgumentParser(
         prog="retarget", description="Retarget a facial capture onto a character, from the shell.",
@@ -162,42 +308,76 @@ def parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sub = top.add_subparsers(dest="command", required=True)
 
-    def capture_options(p: argparse.ArgumentParser) -> None:
+    def capture_options(p: argparse.ArgumentParser, neutral: bool = True) -> None:
         p.add_argument("capture", type=Path, help=f"the capture: {', '.join(FORMATS)}")
         p.add_argument("--mapping", type=Path, help="JSON or TOML: your marker names to IEMOCAP's")
         p.add_argument("--units", choices=tuple(UNITS_MM), help="override the file's units")
         p.add_argument("--fps", type=float, help="frame rate, where the file gives none")
+        if neutral:
+            p.add_argument("--neutral-frame", type=int,
+                           help="1-based frame of the actor at rest (default: nearest the median face)")  # fmt: skip
+            p.add_argument("--head-removed", action="store_true",
+                           help="head motion is already removed (IEMOCAP's .txt always is)")  # fmt: skip
 
-    info = sub.add_parser("info", help="markers, frames, rate, units and gaps of a capture")
-    capture_options(info)
-    info.set_defaults(run=_info)
+    def shape_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--shapes", choices=SHAPES, default="thesis",
+                       help="the thesis's 14 blendshapes (default) or the scan's 53 ARKit controls")  # fmt: skip
+        p.add_argument("--character", choices=CHARACTERS,
+                       help="whose blendshapes build the rig and show in .glb/.mp4 (default scan)")  # fmt: skip
 
     def output_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument(
-            "-o",
-            "--output",
-            required=True,
-            action="append",
-            type=Path,
-            help=f"output file ({', '.join(OUTPUTS)}); repeat for several",
-        )
+        p.add_argument("-o", "--output", required=True, action="append", type=Path,
+                       help=f"output file ({', '.join(OUTPUTS)}); repeat for several")  # fmt: skip
         p.add_argument("--scale", choices=("unity", "unit"), default="unity",
                        help="CSV weights on Unity's 0-100 (default) or 0-1")  # fmt: skip
-        p.add_argument("--character", choices=CHARACTERS, default="scan", help="for .glb and .mp4")
         p.add_argument("--size", type=int, default=256, help="video frame size in pixels")
         p.add_argument("--video-fps", type=float, default=30.0, help="video frame rate")
         p.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
 
-    solve = sub.add_parser("solve", help="the exact blendshape solve of every frame (thesis 5.1)",
-                           epilog="The neutral frame: --neutral-frame, or the frame nearest the median face.")  # fmt: skip
+    info = sub.add_parser("info", help="markers, frames, rate, units and gaps of a capture")
+    capture_options(info, neutral=False)
+    info.set_defaults(run=_info)
+
+    calibrate = sub.add_parser("calibrate", help="write the rig of a capture (.npz) for --rig")
+    capture_options(calibrate)
+    shape_options(calibrate)
+    calibrate.add_argument("-o", "--output", required=True, type=Path, help="the rig file (.npz)")
+    calibrate.add_argument("--poses", type=Path,
+                           help="JSON or TOML: the frames where the actor holds neutral and each of "
+                                'the 14 shapes, e.g. {"neutral": [1, 240], "smile": [300, 360], ...}')  # fmt: skip
+    calibrate.add_argument("-q", "--quiet", action="store_true", help="no summary")
+    calibrate.set_defaults(run=_calibrate)
+
+    solve = sub.add_parser("solve", help="the exact blendshape solve of every frame (thesis 5.1)")
     capture_options(solve)
+    shape_options(solve)
     output_options(solve)
-    solve.add_argument("--neutral-frame", type=int, help="1-based frame of the actor at rest")
-    solve.add_argument("--head-removed", action="store_true", help="head motion is already removed")
+    solve.add_argument(
+        "--rig", type=Path, help="a rig of `retarget calibrate` instead of building one"
+    )
+    solve.add_argument("--method", choices=METHODS, default="exact",
+                       help="the exact optimum (default) or the thesis's hill climber")  # fmt: skip
+    solve.add_argument("--ridge", type=float,
+                       help=f"penalty on |w|^2 in mm^2 (default 0; {ARKIT_RIDGE:g} with --shapes arkit)")  # fmt: skip
     solve.set_defaults(run=_solve)
 
+    for name, what in (("rbfn", "the book's RBFN (section 6), trained on the book's session"),
+                       ("rnn", "the book's final RNN (section 5.3.9), trained on the book's session")):  # fmt: skip
+        learned = sub.add_parser(name, help=what,
+                                 epilog="The capture is moved onto the training actor's face first "
+                                        "(its displacement from its neutral frame, scaled by face size).")  # fmt: skip
+        capture_options(learned)
+        output_options(learned)
+        learned.add_argument(
+            "--character", choices=CHARACTERS, help="for .glb and .mp4 (default scan)"
+        )
+        learned.set_defaults(run=_learned, shapes="thesis")
+
     render = sub.add_parser("render", help="a weights CSV of `retarget solve` on a character")
-    render.add_argument("weights", type=Path, help="CSV written by `retarget solve`")
+    render.add_argument("weights", type=Path,
+                        help="CSV written by `retarget solve` (its 14 weights or Live Link Face's layout)")  # fmt: skip
+    render.add_argument("--character", choices=CHARACTERS, help="default scan")
+    render.add_argument("--fps", type=float, help="frame rate of a Live Link Face timecode")
     output_options(render)
     render.set_defaults(run=_render)
     return top
@@ -208,9 +388,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return int(args.run(args))
-    except (CaptureError, UsageError) as e:
+    except (CaptureError, UsageError, RigFileError, WeightsFileError) as e:
         print(f"retarget: error: {e}", file=sys.stderr)
         return 2
+    except MissingRendererError as e:
+        print(f"retarget: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

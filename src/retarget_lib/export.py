@@ -2,8 +2,10 @@
 
 * :func:`write_weights_csv`: one row per frame, the time then the 14
   weights, on Unity's 0-100 scale (the thesis's Appendix A.2) or 0-1;
+* :func:`write_live_link_csv`: the face model's 53 controls as ARKit's 52
+  shapes, in the CSV layout of Epic's Live Link Face app;
 * :func:`write_glb`: a character as a glTF 2.0 binary file (``.glb``): its
-  mesh with vertex colours, its 14 blendshapes as morph targets (named in
+  mesh with vertex colours, its blendshapes as morph targets (named in
   the mesh's ``extras.targetNames``, the convention Blender and three.js
   read) and the weights as a linear animation of the morph weights;
 * :func:`write_c3d`: a :class:`~retarget_lib.iemocap.Mocap` as a C3D file
@@ -47,17 +49,172 @@ def write_weights_csv(
     t = np.asarray(time, dtype=np.float64)
     if w.ndim != 2 or t.shape != (len(w),):
         raise ValueError(f"time must be (T,) and weights (T, 14), got {t.shape} and {w.shape}")
+    return _write_csv(Path(path), ("time", *BLENDSHAPES), [np.char.mod("%.6f", t)], w, "%.4f")
+
+
+class WeightsFileError(ValueError):
+    """A weights CSV that cannot be read; the message names the file and the line."""
+
+
+def read_weights_csv(
+    path: str | Path, fps: float | None = None
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """Read a CSV of :func:`write_weights_csv` or :func:`write_live_link_csv`.
+
+    Returns the times ``(T,)`` in seconds, the weights on 0-1 and their
+    names: the thesis's 14 (``(T, 14)``; a 0-100 file is recognised by a
+    value above 1) or the face model's 53 controls (``(T, 53)``, each
+    split control taking its ARKit shape's value). A Live Link Face
+    timecode counts frames at a rate it does not state: ``fps``, or one
+    more than the largest frame number where the take crosses a second.
+    Raises :class:`WeightsFileError` naming the file and the line.
+    """
+    from .facekit import ARKIT_NAMES
+
     path = Path(path)
-    header = ",".join(("time", *BLENDSHAPES))
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise WeightsFileError(f"{path}: cannot read it ({e})") from None
+    if len(lines) < 2:
+        raise WeightsFileError(f"{path}: expected a header and at least one row of weights")
+    header = lines[0].split(",")
+    live_link = header == ["Timecode", "BlendShapeCount", *LIVE_LINK_FACE]
+    if not live_link and header != ["time", *BLENDSHAPES]:
+        raise WeightsFileError(
+            f"{path}, line 1: expected the header of `retarget solve`: time,{','.join(BLENDSHAPES)} "
+            "(or Live Link Face's Timecode,BlendShapeCount,...)"
+        )
+    stamps, rows = [], []
+    for i, line in enumerate(lines[1:], start=2):
+        cells = line.split(",")
+        try:
+            if len(cells) != len(header):
+                raise ValueError(f"{len(cells)} values where the header has {len(header)}")
+            stamps.append(_timecode(cells[0]) if live_link else (float(cells[0]), 0.0))
+            rows.append([float(c) for c in cells[2 if live_link else 1 :]])
+        except ValueError as e:
+            raise WeightsFileError(f"{path}, line {i}: {e}") from None
+    values, stamp = np.array(rows), np.array(stamps)
+    if not np.isfinite(values).all():
+        raise WeightsFileError(f"{path}: the weights must be finite numbers")
+    if live_link:
+        crosses = stamp[:, 0].max() > stamp[:, 0].min()
+        rate = fps or (float(stamp[:, 1].max() // 1 + 1) if crosses else None)
+        if rate is None:
+            raise WeightsFileError(
+                f"{path}: a take under a second does not show its frame rate; give it"
+            )
+        time = stamp[:, 0] + stamp[:, 1] / rate
+        values = values[:, np.argmax(live_link_matrix() > 0, axis=1)]  # each control's column
+        names = ARKIT_NAMES
+    else:
+        time = stamp[:, 0]
+        values = values / (100.0 if values.max() > 1.0 else 1.0)
+        names = BLENDSHAPES
+    if values.min() < 0 or values.max() > 1.0:
+        raise WeightsFileError(f"{path}: weights must lie in 0-1 (or 0-100 for Unity's scale)")
+    return time, values, names
+
+
+def _timecode(code: str) -> tuple[float, float]:
+    """``HH:MM:SS:FF.fff`` as (whole seconds, frames into the second)."""
+    parts = code.split(":")
+    if len(parts) != 4:
+        raise ValueError(f"timecode {code!r} is not HH:MM:SS:FF.fff")
+    hours, minutes, seconds = (int(p) for p in parts[:3])
+    return hours * 3600.0 + minutes * 60.0 + seconds, float(parts[3])
+
+
+def _write_csv(
+    path: Path, header: tuple[str, ...], first: list[np.ndarray], values: np.ndarray, fmt: str
+) -> Path:
+    """Write ``header``, then rows of the string columns ``first`` and the columns of ``values``."""
     with written_atomically(path) as tmp, tmp.open("w") as f:
-        f.write(header + "\n")
-        body = np.char.add(np.char.mod("%.6f", t), "")
-        cols = [np.char.mod("%.4f", w[:, k]) for k in range(w.shape[1])]
-        rows = body
-        for col in cols:
+        f.write(",".join(header) + "\n")
+        rows = first[0]
+        for col in [*first[1:], *(np.char.mod(fmt, values[:, k]) for k in range(values.shape[1]))]:
             rows = np.char.add(np.char.add(rows, ","), col)
         f.write("\n".join(rows.tolist()) + "\n")
     return path
+
+
+LIVE_LINK_FACE: tuple[str, ...] = (
+    "EyeBlinkLeft", "EyeLookDownLeft", "EyeLookInLeft", "EyeLookOutLeft", "EyeLookUpLeft",
+    "EyeSquintLeft", "EyeWideLeft", "EyeBlinkRight", "EyeLookDownRight", "EyeLookInRight",
+    "EyeLookOutRight", "EyeLookUpRight", "EyeSquintRight", "EyeWideRight", "JawForward",
+    "JawRight", "JawLeft", "JawOpen", "MouthClose", "MouthFunnel", "MouthPucker", "MouthRight",
+    "MouthLeft", "MouthSmileLeft", "MouthSmileRight", "MouthFrownLeft", "MouthFrownRight",
+    "MouthDimpleLeft", "MouthDimpleRight", "MouthStretchLeft", "MouthStretchRight",
+    "MouthRollLower", "MouthRollUpper", "MouthShrugLower", "MouthShrugUpper", "MouthPressLeft",
+    "MouthPressRight", "MouthLowerDownLeft", "MouthLowerDownRight", "MouthUpperUpLeft",
+    "MouthUpperUpRight", "BrowDownLeft", "BrowDownRight", "BrowInnerUp", "BrowOuterUpLeft",
+    "BrowOuterUpRight", "CheekPuff", "CheekSquintLeft", "CheekSquintRight", "NoseSneerLeft",
+    "NoseSneerRight", "TongueOut", "HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw",
+    "LeftEyePitch", "LeftEyeRoll", "RightEyeYaw", "RightEyePitch", "RightEyeRoll",
+)  # fmt: skip
+"""The columns of a Live Link Face CSV after ``Timecode`` and ``BlendShapeCount``: ARKit's 52
+shapes in the app's order, then the head's and the eyes' rotations (61 in all)."""
+
+
+def live_link_matrix() -> np.ndarray:
+    """``(53, 61)``: the face model's controls (:data:`~retarget_lib.facekit.ARKIT_NAMES`) to
+    Live Link Face's columns.
+
+    A column ``XyzLeft`` or ``XyzRight`` is the control ``xyz_L`` or ``xyz_R``
+    and ``Xyz`` the control ``xyz``; ``BrowInnerUp`` and ``CheekPuff``,
+    which the model splits into a left and a right control, are their mean.
+    ``TongueOut`` (the model has no tongue shape) and the rotations stay 0:
+    head motion is removed before the solve, and markers do not see gaze.
+    """
+    from .facekit import CONTROL
+
+    m = np.zeros((len(CONTROL), len(LIVE_LINK_FACE)))
+    for j, column in enumerate(LIVE_LINK_FACE):
+        stem = column[0].lower() + column[1:]
+        for side, suffix in (("Left", "_L"), ("Right", "_R")):
+            if stem.endswith(side) and stem[: -len(side)] + suffix in CONTROL:
+                m[CONTROL[stem[: -len(side)] + suffix], j] = 1.0
+        if stem in CONTROL:
+            m[CONTROL[stem], j] = 1.0
+        elif stem + "_L" in CONTROL:
+            m[[CONTROL[stem + "_L"], CONTROL[stem + "_R"]], j] = 0.5
+    return m
+
+
+def write_live_link_csv(
+    path: str | Path, time: np.ndarray, controls: np.ndarray, fps: float
+) -> Path:
+    """Write the 53 control weights ``(T, 53)`` as a Live Link Face CSV; returns the path.
+
+    The layout of the CSV that Epic's Live Link Face app exports (and
+    Unreal's importer, Blender and Maya add-ons read): ``Timecode`` as
+    ``HH:MM:SS:FF.fff`` (frames ``FF`` at ``fps``, the sub-frame after the
+    dot), ``BlendShapeCount`` (61), then the :data:`LIVE_LINK_FACE` columns
+    on 0-1 with eight decimals (:func:`live_link_matrix` maps the controls).
+    """
+    from .facekit import ARKIT_NAMES
+
+    w = check_weights(controls, len(ARKIT_NAMES))
+    t = np.asarray(time, dtype=np.float64)
+    if w.ndim != 2 or t.shape != (len(w),):
+        raise ValueError(f"time must be (T,) and controls (T, 53), got {t.shape} and {w.shape}")
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    rate = round(fps)
+    frames = t * fps
+    whole = np.floor(frames + 1e-6)
+    sub = np.clip(frames - whole, 0.0, 0.999)
+    seconds, ff = np.divmod(whole.astype(np.int64), rate)
+    code = [
+        f"{s // 3600:02d}:{s // 60 % 60:02d}:{s % 60:02d}:{f:02d}.{round(1000 * u):03d}"
+        for s, f, u in zip(seconds.tolist(), ff.tolist(), sub.tolist(), strict=True)
+    ]
+    count = np.full(len(w), str(len(LIVE_LINK_FACE)))
+    return _write_csv(
+        Path(path), ("Timecode", "BlendShapeCount", *LIVE_LINK_FACE),
+        [np.array(code), count], w @ live_link_matrix(), "%.8f",
+    )  # fmt: skip
 
 
 def _gltf_axes(mm: np.ndarray) -> np.ndarray:
@@ -66,7 +223,7 @@ def _gltf_axes(mm: np.ndarray) -> np.ndarray:
 
 
 def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: float = 120.0) -> bytes:
-    """The bytes of a ``.glb`` of ``character`` with ``weights (T, 14)`` as its animation (see :func:`write_glb`)."""
+    """The bytes of a ``.glb`` of ``character`` with ``weights (T, K)`` as its animation (see :func:`write_glb`)."""
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
     chunks: list[bytes] = []
@@ -98,15 +255,15 @@ def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: floa
         np.asarray(character.faces, dtype=np.uint32).reshape(-1), "SCALAR", _UINT, _ELEMENTS
     )
     targets = []
-    for k in range(len(BLENDSHAPES)):
+    for k in range(len(character.names)):
         d = _gltf_axes(character.deltas[k]).astype(np.float32)
         targets.append({"POSITION": add(d, "VEC3", _FLOAT, _ARRAY, **bounds(d))})
     mesh = {
         "name": character.name,
         "primitives": [{"attributes": {"POSITION": position, "COLOR_0": colour}, "indices": indices,
                         "targets": targets, "mode": 4}],
-        "weights": [0.0] * len(BLENDSHAPES),
-        "extras": {"targetNames": list(BLENDSHAPES)},
+        "weights": [0.0] * len(character.names),
+        "extras": {"targetNames": list(character.names)},
     }  # fmt: skip
     gltf: dict = {
         "asset": {"version": "2.0", "generator": "retarget_lib"},
@@ -116,9 +273,10 @@ def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: floa
         "meshes": [mesh],
     }
     if weights is not None:
-        w = check_weights(weights).astype(np.float32)
+        k = len(character.names)
+        w = check_weights(weights, k).astype(np.float32)
         if w.ndim != 2 or len(w) < 1:
-            raise ValueError(f"weights must be (T, 14) with T >= 1, got {w.shape}")
+            raise ValueError(f"weights must be (T, {k}) with T >= 1, got {w.shape}")
         times = (np.arange(len(w)) / fps).astype(np.float32)
         t_acc = add(times, "SCALAR", _FLOAT, min=[float(times[0])], max=[float(times[-1])])
         w_acc = add(w.reshape(-1), "SCALAR", _FLOAT)
@@ -144,11 +302,13 @@ def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: floa
 def write_glb(
     path: str | Path, character: Character, weights: np.ndarray | None = None, fps: float = 120.0
 ) -> Path:
-    """Write ``character`` as a glTF 2.0 binary, its weights ``(T, 14)`` animated at ``fps``; returns the path.
+    """Write ``character`` as a glTF 2.0 binary, its weights ``(T, K)`` animated at ``fps``; returns the path.
 
     Axes become glTF's (metres, +y up, the face towards +z); the morph
-    targets are the 14 blendshapes in :data:`~retarget_lib.markers.BLENDSHAPES`
-    order, named in ``meshes[0].extras.targetNames``.
+    targets are the character's K blendshapes in the order of its ``names``
+    (the thesis's 14, or the 53 controls of
+    :func:`~retarget_lib.characters.scan_controls`), named in
+    ``meshes[0].extras.targetNames``.
     """
     data = glb_bytes(character, weights, fps)
     path = Path(path)

@@ -83,15 +83,25 @@ def thesis_retargeters(
     ``split`` holds out the test sequences; the RNN uses the profile's
     windows of the same corpus (:func:`retarget_lib.experiments.final_retargeter`).
     """
+    rbfn, rows, fit_s = thesis_rbfn(run, split, seed=seed)
+    final = experiments.final_retargeter(RNNConfig(**thesis.BEST_SETUP), run_data=run)
+    return Retargeters(rbfn, rows, fit_s, final)
+
+
+def thesis_rbfn(
+    run: experiments.RunData, split: protocol.Split, *, seed: int = 0
+) -> tuple[RBFN, np.ndarray, float]:
+    """The RBFN of section 6, fitted to 20 random training frames per expression (``seed``).
+
+    Returns the network, its training rows of ``run.corpus`` and the seconds the fit took.
+    """
     corpus = run.corpus
     rows = protocol.rbfn_frames(
         corpus, split, per_expression=thesis.RBFN_FRAMES_PER_EXPRESSION, seed=seed
     )
     t0 = time.perf_counter()
     rbfn = RBFN().fit(corpus.frames[rows], corpus.weights[rows])
-    fit_s = time.perf_counter() - t0
-    final = experiments.final_retargeter(RNNConfig(**thesis.BEST_SETUP), run_data=run)
-    return Retargeters(rbfn, rows, fit_s, final)
+    return rbfn, rows, time.perf_counter() - t0
 
 
 @dataclass(frozen=True)
