@@ -394,7 +394,7 @@ def test_calibrate_writes_the_rig_that_solve_reads(tmp_path, take):
     )
     assert direct.read_bytes() == via.read_bytes()
     bad = _retarget("solve", str(capture), "--rig", str(tmp_path / "none.npz"), "-o", str(via))
-    assert bad.returncode == 2 and "none.npz: no such rig file" in bad.stderr
+    assert bad.returncode == 2 and "none.npz: no such file" in bad.stderr
 
 
 def test_calibrate_from_held_poses_recovers_the_rig(tmp_path):

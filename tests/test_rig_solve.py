@@ -213,7 +213,7 @@ def test_a_rig_file_round_trips_and_bad_files_are_named(tmp_path):
     np.testing.assert_array_equal(back.neutral, rig.neutral)
     np.testing.assert_array_equal(back.deltas, rig.deltas)
     assert back.names == rig.names and about == {"capture": "take.c3d"}
-    with pytest.raises(RigFileError, match=r"nothing\.npz: no such rig file"):
+    with pytest.raises(RigFileError, match=r"nothing\.npz: no such file"):
         read_rig(tmp_path / "nothing.npz")
     (tmp_path / "text.npz").write_text("not a zip")
     with pytest.raises(RigFileError, match=r"text\.npz: not a rig file"):

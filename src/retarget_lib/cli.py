@@ -46,7 +46,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -201,60 +201,62 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _retarget(
+    args: argparse.Namespace, weigh: Callable[[Mocap, int], np.ndarray], by: str = ""
+) -> int:
+    """Read and clean the capture, ``weigh`` its frames (given the neutral row), write every ``-o``."""
+    outputs = list(args.output)
+    _check_outputs(outputs)
+    t0 = time.perf_counter()
+    cleaned, n = _cleaned(args)
+    weights = weigh(cleaned, n)
+    for out in outputs:
+        _write(out, args, cleaned.time, weights, cleaned.fps)
+    _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(cleaned)} frames{by}, "
+               f"neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
+    return 0
+
+
 def _solve(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
     from .rig import read_rig
     from .solve import solve
 
-    outputs = list(args.output)
-    _check_outputs(outputs)
-    t0 = time.perf_counter()
-    cleaned, n = _cleaned(args)
-    faces = cleaned.face
-    if args.rig is not None:
-        rig, _ = read_rig(args.rig)
-        if rig.names != _names(args.shapes):
-            shapes = "arkit" if rig.names == _names("arkit") else None
-            if shapes is None:
-                raise UsageError(
-                    f"--rig {args.rig}: its shapes are neither the thesis's nor ARKit's"
-                )
-            args.shapes = shapes
-    else:
-        rig = _built_rig(args, faces[n])
-    ridge = (
-        args.ridge if args.ridge is not None else (ARKIT_RIDGE if args.shapes == "arkit" else 0.0)
-    )
-    weights = np.empty((len(faces), len(rig.names)))
-    with tqdm(total=len(faces), unit="frame", desc="solve", disable=args.quiet) as bar:
-        for lo in range(0, len(faces), _CHUNK):
-            part = slice(lo, lo + _CHUNK)
-            weights[part] = solve(faces[part], rig, args.method, ridge=ridge)
-            bar.update(len(weights[part]))
-    for out in outputs:
-        _write(out, args, cleaned.time, weights, cleaned.fps)
-    _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(faces)} frames, "
-               f"neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
-    return 0
+    def weigh(cleaned: Mocap, n: int) -> np.ndarray:
+        faces = cleaned.face
+        if args.rig is not None:
+            rig, _ = read_rig(args.rig)
+            if rig.names != _names(args.shapes):
+                if rig.names != _names("arkit"):
+                    raise UsageError(
+                        f"--rig {args.rig}: its shapes are neither the thesis's nor ARKit's"
+                    )
+                args.shapes = "arkit"
+        else:
+            rig = _built_rig(args, faces[n])
+        ridge = args.ridge
+        if ridge is None:
+            ridge = ARKIT_RIDGE if args.shapes == "arkit" else 0.0
+        weights = np.empty((len(faces), len(rig.names)))
+        with tqdm(total=len(faces), unit="frame", desc="solve", disable=args.quiet) as bar:
+            for lo in range(0, len(faces), _CHUNK):
+                part = slice(lo, lo + _CHUNK)
+                weights[part] = solve(faces[part], rig, args.method, ridge=ridge)
+                bar.update(len(weights[part]))
+        return weights
+
+    return _retarget(args, weigh)
 
 
 def _learned(args: argparse.Namespace) -> int:
     from .learned import learned_weights
 
-    outputs = list(args.output)
-    _check_outputs(outputs)
-    t0 = time.perf_counter()
-    cleaned, n = _cleaned(args)
-    faces = cleaned.face
-    weights = learned_weights(args.command, faces, faces[n], progress=not args.quiet,
-                              note=lambda line: _say(args, line))  # fmt: skip
-    args.shapes = "thesis"
-    for out in outputs:
-        _write(out, args, cleaned.time, weights, cleaned.fps)
-    _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(faces)} frames by the "
-               f"{args.command.upper()}, neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
-    return 0
+    def weigh(cleaned: Mocap, n: int) -> np.ndarray:
+        return learned_weights(args.command, cleaned.face, cleaned.face[n], progress=not args.quiet,
+                               note=lambda line: _say(args, line))  # fmt: skip
+
+    return _retarget(args, weigh, f" by the {args.command.upper()}")
 
 
 def _write(

@@ -25,7 +25,6 @@ ground-truth weights of the scanned actor.
 
 from __future__ import annotations
 
-import zipfile
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -33,6 +32,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .errors import read_npz
 from .markers import BLENDSHAPES
 
 ASSET = Path(__file__).parent / "assets" / "ict_face" / "ict_face_light.npz"
@@ -211,13 +211,7 @@ def _check(path: Path, arrays: dict[str, np.ndarray]) -> None:
 def read_face_model(path: str | Path) -> FaceModel:
     """Read and check a face-model ``.npz`` (the shipped subset or the full packed model)."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except FileNotFoundError:
-        raise FaceModelError(f"{path}: no such file") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-        raise FaceModelError(f"{path}: not a readable .npz file ({e})") from None
+    arrays = read_npz(path, FaceModelError, "a readable .npz file")
     _check(path, arrays)
 
     def to_mocap(a: np.ndarray) -> np.ndarray:

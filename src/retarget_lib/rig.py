@@ -27,7 +27,6 @@ A rig is built the way a studio would build one:
 from __future__ import annotations
 
 import json
-import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -192,14 +191,10 @@ def read_rig(path: str | Path) -> tuple[Rig, dict[str, object]]:
     that is missing, not an ``.npz``, lacks an array or holds one of the
     wrong shape or with non-finite values.
     """
+    from .errors import read_npz
+
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except FileNotFoundError:
-        raise RigFileError(f"{path}: no such rig file") from None
-    except (OSError, ValueError, zipfile.BadZipFile) as e:
-        raise RigFileError(f"{path}: not a rig file of `retarget calibrate` ({e})") from None
+    arrays = read_npz(path, RigFileError, "a rig file of `retarget calibrate`")
     for key in ("neutral", "deltas", "names", "about"):
         if key not in arrays:
             raise RigFileError(

@@ -298,6 +298,23 @@ def _primal_active_set(
     return w, left
 
 
+def _start(
+    gram: np.ndarray, c: np.ndarray, guess: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The diagonal of ``G`` for the Newton steps (zeros as 1) and the first guess of the rounds.
+
+    Without a ``guess``, the clipped unconstrained solution (zeros where ``G`` is singular).
+    """
+    diag = np.diag(gram).copy()
+    diag[diag <= 0] = 1.0
+    if guess is None:
+        try:
+            guess = np.clip(np.linalg.solve(gram, c.T).T, 0.0, 1.0)
+        except np.linalg.LinAlgError:
+            guess = np.zeros(c.shape)
+    return diag, guess
+
+
 def _box_qp_exact(
     gram: np.ndarray,
     c: np.ndarray,
@@ -317,13 +334,7 @@ def _box_qp_exact(
     inverses = _Inverses(gram) if inverses is None else inverses
     scale = max(1.0, float(np.abs(c).max(initial=0.0)), float(np.abs(gram).max()))
     tol = 1e-10 * scale
-    diag = np.diag(gram).copy()
-    diag[diag <= 0] = 1.0
-    if guess is None:
-        try:
-            guess = np.clip(np.linalg.solve(gram, c.T).T, 0.0, 1.0)
-        except np.linalg.LinAlgError:
-            guess = np.zeros((n, k))
+    diag, guess = _start(gram, c, guess)
     w = np.empty((n, k))
     unsettled = np.zeros(n, dtype=bool)
     # The state of the rows not yet settled, kept compact: their row numbers and sets.
@@ -424,13 +435,7 @@ def _box_qp_dense(
     reference solver).
     """
     n, k = c.shape
-    diag = np.diag(gram).copy()
-    diag[diag <= 0] = 1.0
-    if guess is None:
-        try:
-            guess = np.clip(np.linalg.solve(gram, c.T).T, 0.0, 1.0)
-        except np.linalg.LinAlgError:
-            guess = np.zeros((n, k))
+    diag, guess = _start(gram, c, guess)
     w = np.empty((n, k))
     unsettled = np.zeros(n, dtype=bool)
     todo, low, high = np.arange(n), guess <= 0.0, guess >= 1.0
