@@ -46,7 +46,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -85,14 +86,52 @@ def _say(args: argparse.Namespace, line: str) -> None:
         print(line, file=sys.stderr)
 
 
+@contextmanager
+def _steps(
+    args: argparse.Namespace, desc: str, names: Sequence[str]
+) -> Iterator[Callable[[], None]]:
+    """A tqdm bar of named steps (hidden by ``-q``); calling what it yields ends the current step."""
+    from tqdm.auto import tqdm
+
+    with tqdm(total=len(names), desc=desc, unit="step", disable=args.quiet,
+              bar_format="{desc}({n_fmt}/{total_fmt}) [{elapsed}]") as bar:  # fmt: skip
+
+        def done() -> None:
+            bar.update()
+            if bar.n < len(names):
+                bar.set_description(f"{desc}: {names[bar.n]}")
+
+        if names:
+            bar.set_description(f"{desc}: {names[0]}")
+        yield done
+
+
+def _write_all(
+    args: argparse.Namespace,
+    outputs: list[Path],
+    time_s: np.ndarray,
+    weights: np.ndarray,
+    fps: float,
+) -> None:
+    """Write ``weights`` to every ``-o``, a step of a progress bar each."""
+    with _steps(args, "write", [out.name for out in outputs]) as step:
+        for out in outputs:
+            _write(out, args, time_s, weights, fps)
+            step()
+
+
 def _cleaned(args: argparse.Namespace) -> tuple[Mocap, int]:
     """The capture read, with head motion removed, cleaned; and its 0-based neutral frame."""
     from .clean import clean
 
-    mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
-    if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
-        mocap = remove_head_motion(mocap)
-    cleaned, _ = clean(mocap)
+    with _steps(args, "read", ["reading", "removing head motion", "cleaning"]) as step:
+        mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
+        step()
+        if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
+            mocap = remove_head_motion(mocap)
+        step()
+        cleaned, _ = clean(mocap)
+        step()
     n = neutral_frame(cleaned.face) if args.neutral_frame is None else args.neutral_frame - 1
     if not 0 <= n < len(cleaned):
         raise UsageError(
@@ -210,8 +249,7 @@ def _retarget(
     t0 = time.perf_counter()
     cleaned, n = _cleaned(args)
     weights = weigh(cleaned, n)
-    for out in outputs:
-        _write(out, args, cleaned.time, weights, cleaned.fps)
+    _write_all(args, outputs, cleaned.time, weights, cleaned.fps)
     _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(cleaned)} frames{by}, "
                f"neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
     return 0
@@ -293,8 +331,7 @@ def _render(args: argparse.Namespace) -> int:
     time_s, weights, names = read_weights_csv(args.weights, args.fps)
     args.shapes = "arkit" if names == ARKIT_NAMES else "thesis"
     fps = 1.0 / float(np.median(np.diff(time_s))) if len(time_s) > 1 else args.video_fps
-    for out in outputs:
-        _write(out, args, time_s, weights, fps)
+    _write_all(args, outputs, time_s, weights, fps)
     return 0
 
 

@@ -129,13 +129,18 @@ def _timecode(code: str) -> tuple[float, float]:
 def _write_csv(
     path: Path, header: tuple[str, ...], first: list[np.ndarray], values: np.ndarray, fmt: str
 ) -> Path:
-    """Write ``header``, then rows of the string columns ``first`` and the columns of ``values``."""
+    """Write ``header``, then rows of the string columns ``first`` and the columns of ``values``.
+
+    One ``%`` format per row (a tenth of the time of numpy's string arrays for
+    Live Link Face's 61 columns), so the text is what ``fmt % value`` gives.
+    """
+    line = ",".join(["%s"] * len(first) + [fmt] * values.shape[1]) + "\n"
+    heads = [np.asarray(col).tolist() for col in first]
     with written_atomically(path) as tmp, tmp.open("w") as f:
         f.write(",".join(header) + "\n")
-        rows = first[0]
-        for col in [*first[1:], *(np.char.mod(fmt, values[:, k]) for k in range(values.shape[1]))]:
-            rows = np.char.add(np.char.add(rows, ","), col)
-        f.write("\n".join(rows.tolist()) + "\n")
+        f.writelines(
+            line % (*lead, *row) for *lead, row in zip(*heads, values.tolist(), strict=True)
+        )
     return path
 
 
