@@ -291,3 +291,96 @@ def test_jitter_and_eye_asymmetry():
         evaluate.jitter(np.zeros((2, 14)))
     with pytest.raises(ValueError, match=r"shape \(T, 14\)"):
         evaluate.eye_asymmetry(np.zeros((3, 13)))
+
+
+def _book_slice() -> tuple[np.ndarray, Rig]:
+    """4,000 cleaned frames of the book's session (its first dialog) where weights flicker near
+    zero and the primal-dual rounds cycle on some rows; and the book's rig."""
+    from retarget_lib import data
+    from retarget_lib.clean import clean
+
+    session = data.book_session()
+    return clean(session.dialogs[0].mocap)[0].face[14_000:18_000], data.book_rig(session)
+
+
+def _assert_optimal(frames: np.ndarray, rig: Rig, w: np.ndarray) -> None:
+    """Each frame's cost is BVLS's to 1e-9 relative (the optimum may not be unique, its cost is)."""
+    best = np.array([_bvls(rig, f) for f in frames])
+    mine, theirs = fit_cost(frames, rig, w), fit_cost(frames, rig, best)
+    assert np.all(mine <= theirs * (1 + 1e-9) + 1e-9), np.max(mine / theirs - 1)
+
+
+def _counting(monkeypatch, name: str) -> dict[str, int]:
+    """Count the rows that reach ``retarget_lib.solve.<name>`` (the monotone finish or BVLS)."""
+    import retarget_lib.solve as module
+
+    seen = {"rows": 0}
+    original = getattr(module, name)
+
+    def counted(*args, **kwargs):
+        seen["rows"] += len(args[1]) if name == "_primal_active_set" else 1
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, counted)
+    return seen
+
+
+def test_on_the_books_flickering_frames_cycling_rows_reach_the_monotone_finish(monkeypatch):
+    frames, rig = _book_slice()
+    finished = _counting(monkeypatch, "_primal_active_set")
+    w = solve(frames, rig)
+    assert finished["rows"] >= 10  # this slice has rows on which the rounds cycle
+    _assert_optimal(frames, rig, w)
+
+
+def test_rows_the_monotone_finish_leaves_go_to_bvls(monkeypatch):
+    import retarget_lib.solve as module
+
+    frames, rig = _book_slice()
+    monkeypatch.setattr(module, "_ACTIVE_SET_STEPS", 1)  # the finish gives up at once
+    referred = _counting(monkeypatch, "_reference")
+    w = solve(frames, rig)
+    assert referred["rows"] >= 10
+    _assert_optimal(frames, rig, w)
+
+
+def test_a_lost_lid_marker_on_the_books_frames_leaves_its_shape_at_zero():
+    from retarget_lib.characters import load_character
+    from retarget_lib.markers import FACE_MARKERS
+
+    frames, _ = _book_slice()
+    human = load_character("human")  # its left_eye_closed moves LLID and nothing else
+    rig = Rig.from_character(frames[0], human.marker_deltas(), human.marker_positions())
+    frames = frames[:400].copy()
+    frames[1::2, FACE_MARKERS.index("LLID")] = np.nan  # lost: left_eye_closed cannot be seen
+    w = solve(frames, rig)
+    assert np.isfinite(w).all() and not w[1::2, BLENDSHAPES.index("left_eye_closed")].any()
+    _assert_optimal(frames, rig, w)
+
+
+def test_a_singular_free_block_goes_to_the_monotone_finish(monkeypatch):
+    """A weight that moves nothing, guessed free: its block cannot be inverted, in a batch or alone.
+
+    (Through ``solve`` such a weight starts at 0, where its zero gradient keeps it, so only a
+    guess can free it.) Those rows are finished by the monotone method, which never frees a
+    weight without a pull, and come out at the optimum.
+    """
+    from retarget_lib.solve import _box_qp_exact
+
+    rng = np.random.default_rng(41)
+    a = rng.normal(size=(159, 14))
+    a[:, 3] = 0.0
+    b = rng.normal(size=(6, 159)) * 3.0
+    gram, c = a.T @ a, b @ a
+    guess = np.full((6, 14), 0.5)
+    guess[:3, 3] = 0.0  # these rows can be solved; the others meet the singular block
+    finished = _counting(monkeypatch, "_primal_active_set")
+    w, unsettled = _box_qp_exact(gram, c, guess)
+    assert finished["rows"] == 3 and not unsettled.any()
+    for row, target in zip(w, b, strict=True):
+        best = lsq_linear(a, target, bounds=(0.0, 1.0), method="bvls").x
+        assert ((a @ row - target) ** 2).sum() <= ((a @ best - target) ** 2).sum() * (1 + 1e-9)
+
+
+def test_no_frames_give_no_weights():
+    assert solve(np.zeros((0, 53, 3)), _rig()).shape == (0, 14)

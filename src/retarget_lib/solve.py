@@ -77,7 +77,7 @@ def _check(frames: np.ndarray, rig: Rig) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(
             f"solve: frames must have shape (T, {N_FACE}, 3), got {frames.shape}{hint}"
         )
-    gaps = np.flatnonzero(np.isnan(frames.reshape(len(frames), -1).sum(axis=1)))
+    gaps = np.flatnonzero(np.isnan(frames.reshape(len(frames), 3 * N_FACE).sum(axis=1)))
     empty = np.isnan(frames[gaps]).all(axis=(1, 2))
     if empty.any():
         raise ValueError(
@@ -97,7 +97,7 @@ def _normal_equations(
     and the mask of known coordinates ``(159,)`` the group shares.
     """
     a = rig.basis
-    flat = frames.reshape(len(frames), -1)
+    flat = frames.reshape(len(frames), 3 * N_FACE)
     neutral = rig.neutral.reshape(-1)
     complete = np.setdiff1d(np.arange(len(flat)), gaps, assume_unique=True)
     groups = []
@@ -548,4 +548,4 @@ def fit_cost(frames: np.ndarray, rig: Rig, weights: np.ndarray) -> np.ndarray:
     """``(T,)`` squared marker error ``E(w)`` (mm^2) of each frame's fit, missing coordinates left out."""
     frames, _ = _check(frames, rig)
     residual = frames - rig.reconstruct(weights)
-    return np.nansum(residual.reshape(len(frames), -1) ** 2, axis=1)
+    return np.nansum(residual.reshape(len(frames), 3 * N_FACE) ** 2, axis=1)
