@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from retarget_lib.report import best_time, markdown_table
+from retarget_lib.report import best_time, markdown_table, timed_in_turn
 
 
 def test_markdown_table_formats_cells():
@@ -39,6 +39,24 @@ def test_best_time_is_the_fastest_call_and_warms_up_once():
     assert len(calls) == 4 and 0.001 <= t < 0.02
     with pytest.raises(ValueError, match="repeats"):
         best_time(work, 0)
+
+
+def test_timed_in_turn_warms_up_alternates_and_keeps_each_best():
+    order = []
+    delays = {"ours": iter([0.0, 0.02, 0.001]), "theirs": iter([0.0, 0.004, 0.03])}
+
+    def side(name):
+        def work():
+            order.append(name)
+            time.sleep(next(delays[name]))
+
+        return work
+
+    best = timed_in_turn({"ours": side("ours"), "theirs": side("theirs")}, repeats=2)
+    assert order == ["ours", "theirs"] * 3  # one warm-up each, then two rounds in turn
+    assert 0.001 <= best["ours"] < 0.02 and 0.004 <= best["theirs"] < 0.03
+    with pytest.raises(ValueError, match="repeats"):
+        timed_in_turn({"ours": side("ours")}, repeats=0)
 
 
 def test_fold_table_has_the_thesis_layout():

@@ -71,6 +71,28 @@ def best_time(fn: Callable[[], object], repeats: int = 5, *, warm_up: bool = Tru
     return min(times)
 
 
+def timed_in_turn(functions: Mapping[str, Callable[[], object]], repeats: int = 3) -> dict[str, float]:
+    """The best of ``repeats`` timed calls of each function, the calls taken in turn.
+
+    Every function is called once untimed first (imports, caches, the
+    allocator), then each round calls every function once, in the order
+    given, so that a slower spell of the machine hits all of them alike.
+    The same number of repeats for every side, best against best: what the
+    benchmarks report.
+    """
+    if repeats < 1:
+        raise ValueError(f"timed_in_turn: repeats must be at least 1, got {repeats}")
+    for fn in functions.values():
+        fn()
+    best = dict.fromkeys(functions, float("inf"))
+    for _ in range(repeats):
+        for name, fn in functions.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
+
+
 def fold_table(
     columns: Mapping[str, Sequence[float]], corner: str = "", digits: int = 0
 ) -> Markdown:
