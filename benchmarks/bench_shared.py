@@ -13,8 +13,9 @@ script checks that they score the same bit for bit.
 at 2 to 6 time steps, 15 runs); ``--grid batch`` is ``rnn_batch``'s runs
 that ``rnn_steps`` does not already hold (batches 10 and 50 at 2 to 6
 steps, and the two constant-product runs). ``--steps`` keeps only some time
-steps, for a shorter run. Each way runs ``--repeats`` times, taking turns,
-and the best time of each is compared.
+steps, for a shorter run. Both ways are warmed up on the grid's first
+configuration and their scores compared before any timing; then each way
+runs ``--repeats`` times, taking turns, and the best time of each is compared.
 
 Run from the repository root: ``python benchmarks/bench_shared.py``.
 """
@@ -22,10 +23,10 @@ Run from the repository root: ``python benchmarks/bench_shared.py``.
 from __future__ import annotations
 
 import argparse
-import time
 from dataclasses import replace
 
 from retarget_lib import experiments
+from retarget_lib.report import timed_in_turn
 from retarget_lib.rnn import RNNConfig
 
 
@@ -48,6 +49,21 @@ def grid(name: str, steps: tuple[int, ...]) -> dict[tuple, RNNConfig]:
     return out
 
 
+def _ways(setups: dict[tuple, RNNConfig], run: experiments.RunData, scores: dict) -> dict:
+    """The two ways of training ``setups``, as functions that keep their fold costs in ``scores``."""
+
+    def together() -> None:
+        results = experiments.cross_validate_many(setups, use_cache=False, run_data=run)
+        scores["together"] = {k: r.folds for k, r in results.items()}
+
+    def one_after_another() -> None:
+        results = {k: experiments.cross_validate(c, use_cache=False, run_data=run)
+                   for k, c in setups.items()}  # fmt: skip
+        scores["one after another"] = {k: r.folds for k, r in results.items()}
+
+    return {"one after another": one_after_another, "together": together}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", choices=("steps", "batch"), default="steps")
@@ -56,27 +72,24 @@ def main() -> None:
     args = parser.parse_args()
     setups = grid(args.grid, tuple(args.steps))
     run = experiments.book_data()
-    best = {"one after another": float("inf"), "together": float("inf")}
-    scores = {}
-    for _ in range(args.repeats):
-        for way in best:
-            t0 = time.perf_counter()
-            if way == "together":
-                results = experiments.cross_validate_many(setups, use_cache=False, run_data=run)
-            else:
-                results = {
-                    k: experiments.cross_validate(c, use_cache=False, run_data=run)
-                    for k, c in setups.items()
-                }
-            best[way] = min(best[way], time.perf_counter() - t0)
-            scores[way] = {k: r.folds for k, r in results.items()}
+    scores: dict = {}
+    # Warm-up on the grid's first configuration alone: the kernel, the
+    # allocator and the imports are paid by neither side of the comparison.
+    first = dict(list(setups.items())[:1])
+    for warm in _ways(first, run, scores).values():
+        warm()
+    ways = _ways(setups, run, scores)
+    ways["one after another"]()  # the scores first: no time is reported for a wrong answer
+    ways["together"]()
     same = scores["together"] == scores["one after another"]
-    print(f"{args.grid} grid, {len(setups)} configurations, time steps {args.steps}")
-    for way, seconds in best.items():
-        print(f"  {way:>17}: {seconds:6.1f} s")
-    print(f"  ratio: {best['one after another'] / best['together']:.2f}x; same scores: {same}")
     if not same:
         raise SystemExit("the shared runs scored differently from the separate ones")
+    best = timed_in_turn(ways, args.repeats, warm_up=False)
+    print(f"{args.grid} grid, {len(setups)} configurations, time steps {args.steps}; "
+          "the two ways score the same, bit for bit")  # fmt: skip
+    for way, seconds in best.items():
+        print(f"  {way:>17}: {seconds:6.1f} s (best of {args.repeats}, in turn)")
+    print(f"  ratio: {best['one after another'] / best['together']:.2f}x")
 
 
 if __name__ == "__main__":

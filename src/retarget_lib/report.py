@@ -71,18 +71,21 @@ def best_time(fn: Callable[[], object], repeats: int = 5, *, warm_up: bool = Tru
     return min(times)
 
 
-def timed_in_turn(functions: Mapping[str, Callable[[], object]], repeats: int = 3) -> dict[str, float]:
+def timed_in_turn(
+    functions: Mapping[str, Callable[[], object]], repeats: int = 3, *, warm_up: bool = True
+) -> dict[str, float]:
     """The best of ``repeats`` timed calls of each function, the calls taken in turn.
 
     Every function is called once untimed first (imports, caches, the
-    allocator), then each round calls every function once, in the order
+    allocator; ``warm_up=False`` for a caller that warmed them up with a
+    smaller task), then each round calls every function once, in the order
     given, so that a slower spell of the machine hits all of them alike.
     The same number of repeats for every side, best against best: what the
     benchmarks report.
     """
     if repeats < 1:
         raise ValueError(f"timed_in_turn: repeats must be at least 1, got {repeats}")
-    for fn in functions.values():
+    for fn in functions.values() if warm_up else ():
         fn()
     best = dict.fromkeys(functions, float("inf"))
     for _ in range(repeats):
