@@ -307,3 +307,25 @@ def test_speaker_frames():
     assert time[speaker_frames(time, turns, "M")].tolist() == [3.0, 3.5, 4.0]
     with pytest.raises(ValueError, match="speaker"):
         speaker_frames(time, turns, "X")
+
+
+def test_the_frame_rate_comes_from_the_frames_and_times(tmp_path):
+    t = 240
+    xyz = np.random.default_rng(51).normal(size=(t, 55, 3))
+    sixty = Mocap(frame=np.arange(1, t + 1), time=np.arange(t) / 60.0, xyz=xyz)
+    assert read_mocap(write_mocap(tmp_path / "sixty.txt", sixty)).fps == 60.0
+    skipped = Mocap(frame=np.arange(1, 2 * t, 2), time=np.arange(0, 2 * t, 2) / 120.0, xyz=xyz)
+    assert read_mocap(write_mocap(tmp_path / "skip.txt", skipped)).fps == 120.0
+
+
+def test_a_frame_number_with_a_fraction_names_its_line(tmp_path):
+    t = 5
+    xyz = np.zeros((t, 55, 3))
+    path = write_mocap(
+        tmp_path / "a.txt", Mocap(frame=np.arange(1, t + 1), time=np.arange(t) / 120, xyz=xyz)
+    )
+    lines = path.read_text().splitlines()
+    lines[4] = "3.5" + lines[4][1:]  # the third data row, line 5 of the file
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match=r"a\.txt, line 5: frame number 3\.5 is not an integer"):
+        read_mocap(path)

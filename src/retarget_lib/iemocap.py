@@ -249,7 +249,7 @@ def read_mocap(path: str | Path) -> Mocap:
     problem = None
     if np.any(frame != np.round(frame)):
         row = int(np.flatnonzero(frame != np.round(frame))[0])
-        problem = row, f"frame number {frame[row]!r} is not an integer"
+        problem = row, f"frame number {float(frame[row]):g} is not an integer"
     elif len(frame) > 1 and np.any(np.diff(frame) <= 0):
         row = int(np.flatnonzero(np.diff(frame) <= 0)[0]) + 1
         problem = row, "frame numbers must increase from row to row"
