@@ -84,3 +84,18 @@ def test_unknown_marker_is_named():
 def test_marker_index():
     assert mk.marker_index("TNOSE").tolist() == [27]
     np.testing.assert_array_equal(mk.marker_index(["MOU1", "LBR01"]), [45, 37])
+
+
+def test_table_1s_regions_lie_where_their_names_say():
+    """Each region's markers sit in its band of the face and mirror within it (a swap would not)."""
+    layout = mk.neutral_layout()
+    z = {
+        r: np.array([layout[mk.MARKERS.index(n), 2] for n in names])
+        for r, names in mk.REGIONS.items()
+    }
+    assert z["mouth"].max() < 0 < z["eyes"].min() and z["eyes"].max() < z["brows"].min()
+    for names in mk.REGIONS.values():
+        mirrored = {
+            mk.FACE_MARKERS[j] for j in mk.mirror_index()[[mk.FACE_MARKERS.index(n) for n in names]]
+        }
+        assert mirrored == set(names)

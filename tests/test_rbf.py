@@ -164,3 +164,13 @@ def test_minmax_selections_match_brute_force():
 
 def test_repr_names_the_settings():
     assert "kernel='gaussian'" in repr(RBFN("gaussian", ridge=0.5))
+
+
+def test_the_ridge_is_added_once_to_the_kernel_matrix():
+    rng = np.random.default_rng(50)
+    x, t = rng.normal(size=(30, 6)), rng.random((30, 2))
+    d2 = ((x[:, None] - x[None]) ** 2).sum(axis=2)
+    nearest = np.where(np.eye(30, dtype=bool), np.inf, d2).min(axis=1)
+    h = np.sqrt(d2 + nearest[None, :])  # the Hardy kernel with each centre's width
+    net = RBFN(ridge=0.5).fit(x, t)
+    np.testing.assert_allclose(net.coef, np.linalg.solve(h + 0.5 * np.eye(30), t), rtol=1e-9)

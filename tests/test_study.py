@@ -115,3 +115,20 @@ def test_sheets_from_spreadsheets_and_repeated_columns(tmp_path):
         ValueError, match=r"line 1: the columns \['pair_01'\] appear more than once"
     ):
         study.read_answers(sheet, tmp_path / "key.json")
+
+
+def test_blank_rows_are_skipped_and_a_key_must_hold_the_rnn(tmp_path):
+    study.export_pairs(_clips(), tmp_path / "s", tmp_path / "key.json")
+    sheet = tmp_path / "s" / "answers.csv"
+    header = next(csv.reader(sheet.open()))
+    blank = ",".join([""] * len(header))  # a spreadsheet's empty row, commas and all
+    sheet.write_text(
+        "\n".join(
+            [",".join(header), "P1," + ",".join("4" * 6), blank, "", "P2," + ",".join("5" * 6)]
+        )
+        + "\n"
+    )
+    answers = study.read_answers(sheet, tmp_path / "key.json")
+    assert [a.participant for a in answers] == ["P1"] * 6 + ["P2"] * 6
+    with pytest.raises(ValueError, match="method 'LSTM' is not in every pair of the key"):
+        study.read_answers(sheet, tmp_path / "key.json", rnn="LSTM")
