@@ -733,3 +733,20 @@ def test_the_book_corpus_is_stored_and_rebuilt_when_its_files_change(tmp_path, m
     take.write_text("1 2 4")
     os.utime(take, ns=(1, 1))  # same size, other time: a new key
     assert store.files_key(session) != before
+
+
+def test_the_forget_gate_starts_with_a_bias_of_one():
+    """One unit, all kernels zero, the candidate's bias b: the cell state after two steps is
+    ``(sigmoid(1) + 1) * tanh(b) / 2``, as TensorFlow's BasicLSTMCell (forget bias 1) gives."""
+    import torch
+
+    stack = StackedLSTM([1], [2], 1, seeds=[0])
+    b = 0.8
+    with torch.no_grad():
+        for p in stack.parameters():
+            p.zero_()
+        stack.biases[0][0, 0, 1] = b  # gates i, j, f, o: j is the candidate
+        stack.out_weight[0, 0, 0] = 1.0
+        scores = stack(torch.zeros(1, 2, 1, 1, dtype=stack.out_weight.dtype))
+    c2 = (1 / (1 + np.exp(-1.0)) + 1) * np.tanh(b) / 2
+    assert float(scores[0, 0, 0]) == pytest.approx(0.5 * np.tanh(c2), rel=1e-6)
