@@ -116,7 +116,7 @@ fi
 # and rounded differently, so the chapters' stored digits would not all match.
 if [ -z "${CC:-}" ] && ! command -v cc >/dev/null 2>&1 && ! command -v gcc >/dev/null 2>&1; then
     say "no C compiler; installing Debian's gcc for the LSTM kernel"
-    apt_install gcc libc6-dev || say "could not run apt-get as root: install gcc (sudo apt-get install gcc)"
+    apt_install gcc libc6-dev || say "could not run apt-get as root: install gcc (sudo apt-get install gcc). Until then the LSTM runs as torch operations and the test command skips the compiled kernel's tests, by name (tests/conftest.py)"
 fi
 
 # --- 6. Smoke tests: the renderer, and which LSTM kernel runs ------------------

@@ -14,6 +14,8 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${RETARGET_VENV:-$ROOT/.venv}
 cd "$ROOT"
+# A skipped test fails the run unless tests/conftest.py expects it on this machine.
+export RETARGET_NO_SILENT_SKIPS=1
 
 stage() {
     local name=$1; shift

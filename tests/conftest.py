@@ -1,12 +1,22 @@
-"""Shared test set-up: no test reads or writes the repository's results store.
+"""Shared test set-up: no test reads or writes the repository's results store, and no skip is silent.
 
 Unit tests run on the procedural actor (``RETARGET_ACTOR=procedural``), whose
 session is quicker to build; a test that needs the scanned one says so.
+
+With ``RETARGET_NO_SILENT_SKIPS=1`` (the README's test command sets it), a
+skipped test fails the run unless :func:`expected_skip` says why this
+machine is expected to skip it; the expected ones are named in the summary.
 """
 
 from __future__ import annotations
 
+import os
+
 import pytest
+
+STRICT_SKIPS = "RETARGET_NO_SILENT_SKIPS"
+
+_skipped: list[pytest.TestReport] = []
 
 
 @pytest.fixture(autouse=True)
@@ -15,3 +25,61 @@ def _no_results_store(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("RETARGET_RESULTS", str(tmp_path_factory.mktemp("store")))
     monkeypatch.delenv("RETARGET_RECORD", raising=False)
     monkeypatch.setenv("RETARGET_ACTOR", "procedural")
+
+
+def expected_skip(reason: str) -> str | None:
+    """Why a skip for ``reason`` is expected on this machine, or ``None`` if it must fail the run.
+
+    * EGL missing: the set-up installs OSMesa, the platform the book renders
+      with, and its tests run; EGL is only the fallback.
+    * No C compiler, where there truly is none: the LSTM then runs as torch
+      operations, the arithmetic every RNN test checks (the kernel's tests
+      compare the kernel with it, and the test command runs the RNN chapters
+      with ``RETARGET_KERNEL=torch`` on every machine).
+
+    A renderer without OSMesa, a missing browser or glTF validator, or a
+    compiler that exists but was not found is not expected: the set-up
+    provides them, so their tests must run.
+    """
+    if "EGL" in reason or reason.startswith("egl library"):
+        return "EGL is not installed; rendering runs on OSMesa, which these tests check"
+    if reason.startswith("no C compiler"):
+        from retarget_lib.rnn import kernel
+
+        if kernel._compiler() is None:
+            return (
+                "no C compiler here; the LSTM runs as torch operations, which the RNN tests check"
+            )
+    return None
+
+
+def _reason(report: pytest.TestReport) -> str:
+    longrepr = report.longrepr
+    text = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+    return text.removeprefix("Skipped: ")
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.skipped:
+        _skipped.append(report)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    if os.environ.get(STRICT_SKIPS) == "1" and exitstatus == 0:
+        if any(expected_skip(_reason(r)) is None for r in _skipped):
+            session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    if not _skipped:
+        return
+    strict = os.environ.get(STRICT_SKIPS) == "1"
+    for r in _skipped:
+        why = expected_skip(_reason(r))
+        if why is not None:
+            terminalreporter.write_line(f"skipped, as expected here: {r.nodeid} ({why})")
+        elif strict:
+            terminalreporter.write_line(
+                f"UNEXPECTED SKIP (fails the run, {STRICT_SKIPS}=1): {r.nodeid}: {_reason(r)}",
+                red=True,
+            )
