@@ -59,3 +59,4 @@ dependencies:
       - playwright>=1.45
       - c3d>=0.5
       - pygltflib>=1.16
+      - coverage>=7.4

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # README command 2: every check CI runs, set-up included.
-#   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser)
+#   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser),
+#      under coverage, and the core modules' branch coverage against its floor
+#      (scripts/core_coverage.py)
 #   3. nbval over every chapter: those showing RNN results as another kind of CPU
 #      would run them (scripts/other_machine.py), so that their stored outputs are
 #      shown not to hang on the machine that recorded the results store; the two
@@ -33,7 +35,11 @@ stage "set-up" bash "$ROOT/scripts/setup.sh" --browser
 stage "ruff" "$VENV/bin/ruff" check src tests benchmarks scripts
 stage "ruff format" "$VENV/bin/ruff" format --check src tests benchmarks scripts
 stage "mypy" "$VENV/bin/mypy" src
-stage "unit tests" "$VENV/bin/pytest" -q -p no:cacheprovider --ignore=tests/browser tests
+mkdir -p "$ROOT/_build"
+stage "unit tests, with branch coverage" env COVERAGE_FILE="$ROOT/_build/.coverage" \
+    "$VENV/bin/python" -m coverage run --branch --source="$ROOT/src/retarget_lib" \
+    -m pytest -q -p no:cacheprovider --ignore=tests/browser tests
+stage "core coverage floor" "$VENV/bin/python" "$ROOT/scripts/core_coverage.py" --data "$ROOT/_build/.coverage"
 mapfile -t plain < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --no-rnn)
 mapfile -t rnn < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --rnn)
 elsewhere=$("$VENV/bin/python" "$ROOT/scripts/chapters.py" --elsewhere)
