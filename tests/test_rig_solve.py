@@ -384,3 +384,18 @@ def test_a_singular_free_block_goes_to_the_monotone_finish(monkeypatch):
 
 def test_no_frames_give_no_weights():
     assert solve(np.zeros((0, 53, 3)), _rig()).shape == (0, 14)
+
+
+def test_the_hill_climber_halves_its_step():
+    """Independent shapes with optimum 0.35 and 0.6: steps 0.1 then 0.05 (halved) reach both
+    exactly before the climb stops at 0.05; a step quartered to 0.025 would stop at 0.3 or 0.4."""
+    deltas = np.zeros((14, 53, 3))
+    for k in range(14):
+        deltas[k, k, 0] = 1.0  # each shape moves its own marker: the weights do not interact
+    rig = Rig(np.zeros((53, 3)), deltas)
+    truth = np.zeros(14)
+    truth[:2] = 0.35, 0.6
+    w = solve(rig.reconstruct(truth)[None], rig, "hill_climb", start=0.1, stop=0.05)
+    np.testing.assert_allclose(w[0], truth, atol=1e-12)
+    coarse = solve(rig.reconstruct(truth)[None], rig, "hill_climb", start=0.1, stop=0.1)
+    assert abs(coarse[0, 0] - 0.35) == pytest.approx(0.05)  # without the halving: a step off
