@@ -50,6 +50,18 @@ class CaptureError(ValueError):
     """A capture file that cannot be read as a face: names the file, and the line, frame or marker."""
 
 
+def _read_table(path: Path, what: str) -> object:
+    """The contents of a TOML (by its extension) or JSON file; a CaptureError names the file."""
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise CaptureError(f"{path}: cannot read the {what} ({e.strerror})") from None
+    try:
+        return tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        raise CaptureError(f"{path}: not a valid {path.suffix[1:].upper()} {what}: {e}") from None
+
+
 def read_mapping(path: str | Path) -> dict[str, str]:
     """A marker mapping from a JSON or TOML file: ``{their name: IEMOCAP name}``.
 
@@ -58,14 +70,7 @@ def read_mapping(path: str | Path) -> dict[str, str]:
     name at most one of theirs.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise CaptureError(f"{path}: cannot read the marker mapping ({e.strerror})") from None
-    try:
-        raw = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise CaptureError(f"{path}: not a valid {path.suffix[1:].upper()} mapping: {e}") from None
+    raw = _read_table(path, "marker mapping")
     if isinstance(raw, dict) and isinstance(raw.get("markers"), dict):
         raw = raw["markers"]
     if not isinstance(raw, dict) or not all(isinstance(v, str) for v in raw.values()):
@@ -97,13 +102,7 @@ def read_poses(path: str | Path, n_frames: int, names: tuple[str, ...]) -> dict[
     :meth:`~retarget_lib.rig.Rig.from_calibration` takes them).
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-        raw = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
-    except OSError as e:
-        raise CaptureError(f"{path}: cannot read the poses ({e.strerror})") from None
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise CaptureError(f"{path}: not valid {path.suffix[1:].upper()}: {e}") from None
+    raw = _read_table(path, "poses")
     if not isinstance(raw, dict):
         raise CaptureError(f"{path}: poses are a table of 'pose name' = [first, last] frames")
     expected = ("neutral", *names)
@@ -120,7 +119,9 @@ def read_poses(path: str | Path, n_frames: int, names: tuple[str, ...]) -> dict[
         )
     out: dict[str, np.ndarray] = {}
     for pose, spans in raw.items():
-        pairs = spans if spans and isinstance(spans[0], list) else [spans]
+        pairs = (
+            spans if isinstance(spans, list) and spans and isinstance(spans[0], list) else [spans]
+        )
         rows = []
         for pair in pairs:
             ok = isinstance(pair, list) and len(pair) == 2 and all(type(f) is int for f in pair)
