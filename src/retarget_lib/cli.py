@@ -53,7 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from .capture import FORMATS, UNITS_MM, CaptureError, read_capture, remove_head_motion
-from .export import WeightsFileError
+from .export import SCALES, WeightsFileError
 from .iemocap import Mocap
 from .rig import Rig, RigFileError
 
@@ -120,15 +120,26 @@ def _write_all(
             step()
 
 
+def _read(args: argparse.Namespace) -> Mocap:
+    """The capture as ``--mapping``, ``--units`` and ``--fps`` read it."""
+    return read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
+
+
+def _without_head(args: argparse.Namespace, mocap: Mocap) -> Mocap:
+    """``mocap`` with head motion removed, unless ``--head-removed`` or IEMOCAP's rotated text."""
+    if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
+        return remove_head_motion(mocap)
+    return mocap
+
+
 def _cleaned(args: argparse.Namespace) -> tuple[Mocap, int]:
     """The capture read, with head motion removed, cleaned; and its 0-based neutral frame."""
     from .clean import clean
 
     with _steps(args, "read", ["reading", "removing head motion", "cleaning"]) as step:
-        mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
+        mocap = _read(args)
         step()
-        if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
-            mocap = remove_head_motion(mocap)
+        mocap = _without_head(args, mocap)
         step()
         cleaned, _ = clean(mocap)
         step()
@@ -172,7 +183,7 @@ def _built_rig(args: argparse.Namespace, face: np.ndarray) -> Rig:
 def _info(args: argparse.Namespace) -> int:
     from .markers import FACE_MARKERS
 
-    mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
+    mocap = _read(args)
     lost = np.isnan(mocap.xyz).any(axis=2)
     print(f"{args.capture}: {len(mocap)} frames at {mocap.fps:g} fps ({len(mocap) / mocap.fps:.1f} s), "
           f"{len(FACE_MARKERS)} face markers and {len(mocap.names) - len(FACE_MARKERS)} head markers, in mm")  # fmt: skip
@@ -224,9 +235,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     else:
         if args.shapes != "thesis":
             raise UsageError("--poses: a calibration take holds the thesis's 14 shapes only")
-        mocap = read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
-        if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
-            mocap = remove_head_motion(mocap)
+        mocap = _without_head(args, _read(args))
         poses = read_poses(args.poses, len(mocap), BLENDSHAPES)
         try:
             rig = Rig.from_calibration(clean(mocap)[0], poses)
@@ -367,7 +376,7 @@ def parser() -> argparse.ArgumentParser:
     def output_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("-o", "--output", required=True, action="append", type=Path,
                        help=f"output file ({', '.join(OUTPUTS)}); repeat for several")  # fmt: skip
-        p.add_argument("--scale", choices=("unity", "unit"), default="unity",
+        p.add_argument("--scale", choices=SCALES, default="unity",
                        help="CSV weights on Unity's 0-100 (default) or 0-1")  # fmt: skip
         p.add_argument("--size", type=int, default=256, help="video frame size in pixels")
         p.add_argument("--video-fps", type=float, default=30.0, help="video frame rate")
@@ -427,12 +436,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return int(args.run(args))
-    except (CaptureError, UsageError, RigFileError, WeightsFileError) as e:
+    except (CaptureError, UsageError, RigFileError, WeightsFileError, MissingRendererError) as e:
         print(f"retarget: error: {e}", file=sys.stderr)
-        return 2
-    except MissingRendererError as e:
-        print(f"retarget: error: {e}", file=sys.stderr)
-        return 1
+        return 1 if isinstance(e, MissingRendererError) else 2
 
 
 if __name__ == "__main__":
