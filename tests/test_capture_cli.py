@@ -21,6 +21,8 @@ from retarget_lib.characters import load_character, scan_controls
 from retarget_lib.export import (
     LIVE_LINK_FACE,
     WeightsFileError,
+    live_link_controls,
+    live_link_matrix,
     read_weights_csv,
     write_c3d,
     write_live_link_csv,
@@ -278,6 +280,10 @@ def test_live_link_face_csv_has_the_apps_layout_and_reads_back(tmp_path):
     assert names == ARKIT_NAMES
     np.testing.assert_allclose(time, np.arange(300) / 120, atol=1e-9)
     np.testing.assert_allclose(back, controls, atol=1e-8)
+    kept = live_link_controls(np.eye(53) @ live_link_matrix())  # what the layout keeps of each
+    inner = [CONTROL["browInnerUp_L"], CONTROL["browInnerUp_R"]]
+    np.testing.assert_allclose(kept[np.ix_(inner, inner)], 0.5)
+    assert np.trace(kept) == 53 - 4 * 0.5
     with pytest.raises(ValueError, match=r"controls \(T, 53\)"):
         write_live_link_csv(tmp_path / "bad.csv", np.arange(3), np.zeros((2, 53)), 120.0)
 
@@ -346,10 +352,7 @@ def test_the_solve_with_a_ridge_of_the_scan_controls_is_the_cli_s(tmp_path, take
     rig = Rig.from_character(
         face[neutral_frame(face)], ch.marker_deltas(), ch.marker_positions(), ch.names
     )
-    expected = solve(face, rig, ridge=ARKIT_RIDGE)
-    for stem in ("browInnerUp", "cheekPuff"):  # one ARKit shape each: the CSV has their mean
-        pair = [CONTROL[f"{stem}_L"], CONTROL[f"{stem}_R"]]
-        expected[:, pair] = expected[:, pair].mean(axis=1, keepdims=True)
+    expected = live_link_controls(solve(face, rig, ridge=ARKIT_RIDGE) @ live_link_matrix())
     np.testing.assert_allclose(read_weights_csv(out)[1], expected, atol=2e-3)  # C3D's float32
 
 
@@ -414,6 +417,7 @@ def test_calibrate_from_held_poses_recovers_the_rig(tmp_path):
     for broken, message in (
         ({k: v for k, v in poses.items() if k != "smile"}, "no frames for smile"),
         ({**poses, "grin": [1, 2]}, "unknown pose 'grin'"),
+        ({**poses, "frown": 5}, "pose 'frown': 5 is not a [first, last] pair"),
         ({**poses, "smile": [5, 10_000]}, "pose 'smile': [5, 10000] is not a [first, last] pair of frames between 1 and 1860"),
     ):  # fmt: skip
         spans.write_text(json.dumps(broken))

@@ -106,7 +106,7 @@ def read_weights_csv(
                 f"{path}: a take under a second does not show its frame rate; give it"
             )
         time = stamp[:, 0] + stamp[:, 1] / rate
-        values = values[:, np.argmax(live_link_matrix() > 0, axis=1)]  # each control's column
+        values = live_link_controls(values)
         names = ARKIT_NAMES
     else:
         time = stamp[:, 0]
@@ -170,7 +170,7 @@ def live_link_matrix() -> np.ndarray:
     and ``Xyz`` the control ``xyz``; ``BrowInnerUp`` and ``CheekPuff``,
     which the model splits into a left and a right control, are their mean.
     ``TongueOut`` (the model has no tongue shape) and the rotations stay 0:
-    head motion is removed before the solve, and markers do not see gaze.
+    head motion is removed before the solve, and no marker sits on an eyeball.
     """
     from .facekit import CONTROL
 
@@ -185,6 +185,17 @@ def live_link_matrix() -> np.ndarray:
         elif stem + "_L" in CONTROL:
             m[[CONTROL[stem + "_L"], CONTROL[stem + "_R"]], j] = 0.5
     return m
+
+
+def live_link_controls(columns: np.ndarray) -> np.ndarray:
+    """``(T, 53)`` controls from Live Link Face's ``(T, 61)`` columns, each from its ARKit shape's.
+
+    A split control (``browInnerUp_L`` and ``_R``, ``cheekPuff_L`` and ``_R``)
+    takes the value of its one ARKit shape, so ``live_link_controls(c @
+    live_link_matrix())`` is ``c`` with each split pair replaced by its mean:
+    what a Live Link Face CSV keeps of the 53 controls.
+    """
+    return np.asarray(columns)[:, np.argmax(live_link_matrix() > 0, axis=1)]
 
 
 def write_live_link_csv(

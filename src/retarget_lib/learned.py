@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .markers import BLENDSHAPES
 from .rig import face_size
 
 if TYPE_CHECKING:
@@ -102,17 +103,17 @@ def learned_weights(
     if method == "rbfn":
         rbfn, rows, fit_s = results.thesis_rbfn(run, protocol.split(run.corpus, seed=0))
         say(f"RBFN fitted to {len(rows)} frames of the book's session in {fit_s:.1f} s")
-        out = np.empty((len(moved), 14))
+        out = np.empty((len(moved), len(BLENDSHAPES)))
         with tqdm(total=len(moved), unit="frame", disable=not progress, desc="rbfn") as bar:
             for lo in range(0, len(moved), _CHUNK):
-                out[lo : lo + _CHUNK] = rbfn.predict(moved[lo : lo + _CHUNK])
+                out[lo : lo + _CHUNK] = rbfn.predict(moved[lo : lo + _CHUNK])  # clipped to [0, 1]
                 bar.update(min(_CHUNK, len(moved) - lo))
-        return np.clip(out, 0.0, 1.0)
+        return out
     setup = Config(**thesis.BEST_SETUP) if config is None else config
     final = final_retargeter(setup, run_data=run, progress=progress)
     network = final.retargeter
     before, after = network.config.margins
-    raw = np.full((len(moved), 14), np.nan)
+    raw = np.full((len(moved), len(BLENDSHAPES)), np.nan)
     middles = np.arange(before, len(moved) - after)
     with tqdm(total=len(middles), unit="frame", disable=not progress, desc="rnn") as bar:
         for lo in range(0, len(middles), _CHUNK):
