@@ -76,7 +76,7 @@ def marker_distances(weights: np.ndarray, frames: np.ndarray, rig: Rig) -> np.nd
             f"frames must have shape ({len(w)}, {len(FACE_MARKERS)}, 3) to match the weights, "
             f"got {f.shape}"
         )
-    bad = np.flatnonzero(~np.isfinite(f).reshape(len(f), -1).all(axis=1))
+    bad = np.flatnonzero(~np.isfinite(f).all(axis=(1, 2)))
     if len(bad):
         raise ValueError(
             f"frames has missing or infinite coordinates in {len(bad)} frames (first: {bad[0]}); "

@@ -190,7 +190,8 @@ def _parse_rows_slowly(path: Path, lines: list[bytes], first_line: int) -> NoRet
             raise FormatError(
                 path, lineno, f"column {j + 1}: {tok.decode(errors='replace')!r} is not {what}"
             )
-    raise FormatError(path, None, "unreadable data rows")  # pragma: no cover - parsers disagree
+    # unreachable: the walker finds a fault wherever loadtxt did
+    raise FormatError(path, None, "unreadable data rows")  # pragma: no cover, no mutate
 
 
 def _body_lines(path: Path) -> list[bytes]:
@@ -261,7 +262,7 @@ def read_mocap(path: str | Path) -> Mocap:
             path, _line_of_row(_body_lines(path), problem[0], first_line=3), problem[1]
         )
 
-    xyz = data[:, 2:].reshape(-1, N_MARKERS, 3)
+    xyz = data[:, 2:].reshape(len(data), N_MARKERS, 3)
     order = [names.index(m) for m in MARKERS]
     if order != list(range(N_MARKERS)):
         xyz = xyz[:, order]
@@ -311,7 +312,7 @@ def write_mocap(path: str | Path, mocap: Mocap, decimals: int | None = None) -> 
     path.parent.mkdir(parents=True, exist_ok=True)
     num = "%r" if decimals is None else f"%.{decimals}f"
     row_fmt = "%d " + " ".join([num] * (1 + 3 * N_MARKERS)) + "\n"
-    values = np.column_stack([mocap.time, mocap.xyz.reshape(len(mocap), -1)])
+    values = np.column_stack([mocap.time, mocap.xyz.reshape(len(mocap), 3 * N_MARKERS)])
     header = "Frame# Time " + " ".join(MARKERS) + "\n" + " ".join(COORD_LABELS) + "\n"
     chunks = [header]
     frames = mocap.frame.tolist()

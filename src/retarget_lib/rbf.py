@@ -91,7 +91,7 @@ def as_features(frames: np.ndarray, name: str = "frames") -> np.ndarray:
     """
     x = np.asarray(frames, dtype=np.float64)
     if x.ndim == 3 and x.shape[1:] == (len(FACE_MARKERS), 3):
-        x = x.reshape(len(x), -1)
+        x = x.reshape(len(x), 3 * len(FACE_MARKERS))
     elif x.ndim != 2:
         raise ValueError(
             f"{name} must be (N, {len(FACE_MARKERS)}, 3) face markers or (N, D) features, "
