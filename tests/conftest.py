@@ -11,6 +11,7 @@ machine is expected to skip it; the expected ones are named in the summary.
 from __future__ import annotations
 
 import os
+import warnings
 
 import pytest
 
@@ -25,6 +26,21 @@ def _no_results_store(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("RETARGET_RESULTS", str(tmp_path_factory.mktemp("store")))
     monkeypatch.delenv("RETARGET_RECORD", raising=False)
     monkeypatch.setenv("RETARGET_ACTOR", "procedural")
+
+
+@pytest.fixture
+def points_at_caller():
+    """``check(warning, path)``: the warning names ``path`` (the test's file) as its place.
+
+    Under mutation testing (scripts/mutation.sh) mutmut's trampoline adds a call
+    frame between the test and the library, so there the check is left out.
+    """
+
+    def check(warning: warnings.WarningMessage, path: str) -> None:
+        if "MUTANT_UNDER_TEST" not in os.environ:
+            assert warning.filename == path
+
+    return check
 
 
 def expected_skip(reason: str) -> str | None:

@@ -47,6 +47,7 @@ def _assert_same(fast: tuple, ref: tuple) -> None:
     np.testing.assert_array_equal(out, out_ref)
     for mask in MASKS:
         np.testing.assert_array_equal(getattr(report, mask), getattr(report_ref, mask), mask)
+    assert (report.names, report.max_step) == (report_ref.names, report_ref.max_step)
 
 
 # --- hand-made examples -------------------------------------------------------------
@@ -273,8 +274,15 @@ def test_report_rows_counts_and_summary():
     assert report.rows() == [("CH1", 3, 0, 1), ("LLID", 0, 1, 0)]
     assert report.counts()["missing"][0] == 3 and set(report.counts()) == set(RULES)
     assert report.changed.sum() == 9 + 1 + 3
-    text = report.summary()
-    assert text.splitlines()[-1].split() == ["total", "3", "1", "1"]
+    assert report.summary() == "\n".join(
+        [
+            "frames changed per marker and rule, of 20 frames",
+            "marker  missing   eyelid     jump",
+            "CH1           3        0        1",
+            "LLID          0        1        0",
+            "total         3        1        1",
+        ]
+    )
     _, empty = clean(_face())
     assert empty.summary() == "no value changed (20 frames, 55 markers)"
 
@@ -503,6 +511,36 @@ def test_fault_catches_counts_hits_and_false_alarms():
     assert rows["none"].caught == pytest.approx(1 / 389)
     with pytest.raises(ValueError, match="fault mask 'gap'"):
         fault_catches(report, {"gap": gap[:10]})
+    unseen = fault_catches(report, {"drift": np.zeros((200, 2), dtype=bool)})[0]
+    assert unseen.marker_frames == 0 and math.isnan(unseen.caught)
+    assert all(math.isnan(v) for v in unseen.by_rule.values())
+
+
+def _catch(fault, n, caught, missing=0.0, eyelid=0.0, jump=0.0):
+    from retarget_lib.clean import FaultCatch
+
+    return FaultCatch(fault, n, {"missing": missing, "eyelid": eyelid, "jump": jump}, caught)
+
+
+def test_combine_catches_weights_each_recording_by_its_marker_frames():
+    from retarget_lib.clean import combine_catches
+
+    first = [
+        _catch("spike", 10, 1.0, jump=1.0),
+        _catch("gap", 0, math.nan),
+        _catch("none", 90, 0.1),
+    ]
+    second = [_catch("gap", 4, 0.5, missing=0.5), _catch("spike", 30, 0.6, jump=0.2, eyelid=0.4)]
+    rows = combine_catches([first, second, []])
+    assert [r.fault for r in rows] == ["spike", "gap", "none"]  # order of first appearance
+    spike, gap, none = rows
+    assert spike.marker_frames == 40 and spike.caught == pytest.approx((10 + 18) / 40)
+    assert spike.by_rule == pytest.approx({"missing": 0.0, "eyelid": 12 / 40, "jump": 16 / 40})
+    assert gap.marker_frames == 4 and gap.caught == 0.5 and gap.by_rule["missing"] == 0.5
+    assert none.marker_frames == 90 and none.caught == pytest.approx(0.1)
+    (never,) = combine_catches([[_catch("drift", 0, math.nan)], [_catch("drift", 0, math.nan)]])
+    assert never.fault == "drift" and never.marker_frames == 0 and math.isnan(never.caught)
+    assert all(math.isnan(v) for v in never.by_rule.values())
 
 
 def test_fault_distances_split_by_kind():
@@ -517,7 +555,12 @@ def test_fault_distances_split_by_kind():
     assert out["spike"].tolist() == [4.0]
     assert sorted(out["none"].tolist(), key=lambda v: (np.isnan(v), v))[:3] == [0.0, 0.0, 0.0]
     assert len(out["none"]) == 7 and np.isnan(out["none"]).sum() == 1
+    moved = fault_distances(xyz + 1.0, ref + 1.0, {"spike": spike, "gap": ~spike})
+    assert moved["spike"].tolist() == [4.0] and len(moved["gap"]) == 7
+    assert len(moved["none"]) == 0  # every marker-frame carries one of the two kinds
     with pytest.raises(ValueError, match=r"\(T, M, 3\)"):
         fault_distances(xyz, ref[:, :1], {})
+    with pytest.raises(ValueError, match=r"got \(4, 2, 2\) and \(4, 2, 2\)$"):
+        fault_distances(xyz[..., :2], ref[..., :2], {})
     with pytest.raises(ValueError, match="fault mask 'spike'"):
         fault_distances(xyz, ref, {"spike": spike[:2]})

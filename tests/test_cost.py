@@ -69,8 +69,19 @@ def test_cost_rejects_mismatched_or_missing_input():
         evaluate.cost(unanswered, frames, rig)
     with pytest.raises(ValueError, match="same sequences"):
         evaluate.cost_table({"angry": w}, {"sad": frames}, rig)
-    with pytest.raises(ValueError, match="name of the sum row"):
+    with pytest.raises(
+        ValueError, match=r"^'total' is the name of the sum row; name the sequences otherwise$"
+    ):
         evaluate.cost_table({"total": w}, {"total": frames}, rig)
+
+
+def test_check_weights_gives_float64_and_names_the_shape_it_expects():
+    assert evaluate.check_weights(np.zeros((3, 14), dtype=int)).dtype == np.float64
+    assert evaluate.check_weights(np.zeros((2, 53)), shapes=None).shape == (2, 53)
+    with pytest.raises(ValueError, match=r"^weights must have shape \(T, 14\), got \(14,\)$"):
+        evaluate.check_weights(np.zeros(14))
+    with pytest.raises(ValueError, match=r"^truth must have shape \(T, K\), got \(2, 3, 1\)$"):
+        evaluate.check_weights(np.zeros((2, 3, 1)), "truth", shapes=None)
 
 
 def test_the_measures_of_weights_reject_a_forgotten_common_frames():

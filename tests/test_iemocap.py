@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -10,8 +11,10 @@ import pytest
 
 from retarget_lib.errors import FormatError
 from retarget_lib.iemocap import (
+    Dialog,
     Mocap,
     Turn,
+    expression_of,
     label_frames,
     open_session,
     read_emo_evaluation,
@@ -20,6 +23,10 @@ from retarget_lib.iemocap import (
     write_mocap,
 )
 from retarget_lib.markers import COORD_LABELS, MARKERS
+
+_NO_MATCH = (
+    "turn line does not match '[START - END]<TAB>TURN_NAME<TAB>LABEL<TAB>[V, A, D]' (tab separated)"
+)
 
 
 def _mocap(t: int = 50, seed: int = 0) -> Mocap:
@@ -98,26 +105,54 @@ def test_columns_in_another_order_are_reordered(tmp_path):
     np.testing.assert_array_equal(read_mocap(path).xyz, m.xyz)
 
 
+def _tokens(row: str, **at: str) -> str:
+    """``row`` with its tokens replaced, ``c3="NaN"`` for column 3 (1-based)."""
+    tokens = row.split()
+    for key, value in at.items():
+        tokens[int(key[1:]) - 1] = value
+    return " ".join(tokens)
+
+
+_COLUMNS = "expected 167 (frame, time, 55 x 3)"
+
+
 @pytest.mark.parametrize(
-    ("rows", "line", "needle"),
+    ("rows", "line", "reason"),
     [
-        ([_row(1), _row(2)[:-10]], 4, "truncated row"),
-        ([_row(1), _row(2) + " 3.0"], 4, "too many values"),
-        ([_row(1), _row(2).replace(" 1.5 ", " 1.5x ", 1)], 4, "'1.5x' is not a number or NaN"),
-        ([_row(1), _row(2).replace(" 1.5 ", " -- ", 3)], 4, "'--' is not a number or NaN"),
-        (["NaN 0.1 " + " ".join(["1"] * 165)], 3, "is not a frame number"),
-        ([_row(2), _row(1)], 4, "frame numbers must increase"),
-        ([_row(1), _row(2).replace(" 1.5 ", " inf ", 1)], 4, "infinite value"),
+        ([_row(1), _row(2)[:-10]], 4, f"truncated row: 165 values, {_COLUMNS}"),
+        ([_row(1), _row(2) + " 3.0"], 4, f"too many values: 168 values, {_COLUMNS}"),
+        ([_row(1), "", _row(2)[:-10]], 5, f"truncated row: 165 values, {_COLUMNS}"),
+        ([_row(1), "# a note"], 4, f"truncated row: 3 values, {_COLUMNS}"),  # no comments
+        ([_row(1), _tokens(_row(2), c3="1.5x")], 4, "column 3: '1.5x' is not a number or NaN"),
+        ([_row(1), _tokens(_row(2), c5="--")], 4, "column 5: '--' is not a number or NaN"),
+        ([_tokens(_row(1), c3="NaN", c11="1.5x")], 3, "column 11: '1.5x' is not a number or NaN"),
+        (["NaN 0.1 " + " ".join(["1"] * 165)], 3, "column 1: 'NaN' is not a frame number"),
+        ([_tokens(_row(1), c2="soon")], 3, "column 2: 'soon' is not a time"),
+        ([_tokens(_row(1), c2="NaN")], 3, "column 2: 'NaN' is not a time"),
+        ([_row(2), _row(1)], 4, "frame numbers must increase from row to row"),
+        ([_row(1), _row(3), _row(4), _row(4)], 6, "frame numbers must increase from row to row"),
+        ([_row(1), _tokens(_row(2), c3="inf")], 4, "infinite value; expected a finite number or NaN"),
     ],
-)
-def test_bad_rows_name_file_line_and_expectation(tmp_path, rows, line, needle):
+)  # fmt: skip
+def test_bad_rows_name_file_line_and_expectation(tmp_path, rows, line, reason):
     path = _file(tmp_path, rows)
     with pytest.raises(FormatError) as info:
         read_mocap(path)
-    assert info.value.line == line, str(info.value)
-    assert needle in str(info.value)
-    assert str(path) in str(info.value) and f"line {line}" in str(info.value)
+    assert (info.value.line, info.value.reason) == (line, reason)
+    assert str(info.value) == f"{path}, line {line}: {reason}"
     assert isinstance(info.value, ValueError)
+
+
+def test_a_bad_row_of_a_crlf_file_or_with_foreign_bytes_is_named(tmp_path):
+    path = _file(tmp_path, [_row(1), _row(2)[:-10]])
+    path.write_bytes(path.read_bytes().replace(b"\n", b"\r\n"))
+    with pytest.raises(
+        FormatError, match=re.escape(f"line 4: truncated row: 165 values, {_COLUMNS}")
+    ):
+        read_mocap(path)
+    path.write_bytes(_file(tmp_path, [_row(1)]).read_bytes().replace(b" 1.5 ", b" 1\xff5 ", 1))
+    with pytest.raises(FormatError, match="line 3: column 3: '1\ufffd5' is not a number or NaN"):
+        read_mocap(path)
 
 
 def test_blank_lines_are_counted_in_error_line_numbers(tmp_path):
@@ -126,33 +161,65 @@ def test_blank_lines_are_counted_in_error_line_numbers(tmp_path):
         read_mocap(path)
 
 
+_EXPECTED = "expected 'Frame# Time' followed by the 55 marker names"
+_LABELS = "coordinate labels X01 Y01 Z01 ... Z61 expected"
+_ALL = "Frame# Time " + " ".join(MARKERS)
+
+
 @pytest.mark.parametrize(
-    ("head1", "head2", "line", "needle"),
+    ("head1", "head2", "line", "reason"),
     [
-        ("X01 Y01 Z01", None, 1, "missing or foreign header"),
-        ("Frame# Time CH1 CH2", None, 1, "header names 2 markers"),
-        (
-            "Frame# Time " + " ".join(MARKERS).replace("CH2", "CH9"),
-            None,
-            1,
-            "unknown marker name 'CH9'",
-        ),
-        ("Frame# Time " + " ".join(MARKERS).replace("CH2", "CH1"), None, 1, "repeated"),
-        (None, " ".join(COORD_LABELS[:-1]), 2, "coordinate labels"),
-        (None, " ".join(COORD_LABELS).replace("X02", "X99"), 2, "'X99', expected 'X02'"),
+        ("X01 Y01 Z01 X02", None, 1, f"missing or foreign header: {_EXPECTED}, found 'X01 Y01 Z01'"),
+        ("Frame#", None, 1, f"missing or foreign header: {_EXPECTED}, found 'Frame#'"),
+        (_ALL.replace("Time", "Times"), None, 1,
+         f"missing or foreign header: {_EXPECTED}, found 'Frame# Times CH1'"),
+        (_ALL.replace("Frame#", "Index"), None, 1,
+         f"missing or foreign header: {_EXPECTED}, found 'Index Time CH1'"),
+        ("Frame# Time", None, 1, f"header names 0 markers; {_EXPECTED} (57 tokens)"),
+        ("Frame# Time CH1 CH2", None, 1, f"header names 2 markers; {_EXPECTED} (57 tokens)"),
+        (_ALL.replace("CH2", "CH9"), None, 1,
+         f"unknown marker name 'CH9'; expected one of the 55 IEMOCAP markers ({', '.join(MARKERS)})"
+         " or a known spelling variant"),
+        (_ALL.replace("CH2", "CH1"), None, 1,
+         "marker names repeated: ['CH1']; expected each of the 55 once"),
+        (_ALL.replace("CH2", "CH1").replace("CH3", "CH1"), None, 1,
+         "marker names repeated: ['CH1']; expected each of the 55 once"),
+        (None, " ".join(COORD_LABELS[:-1]), 2, f"{_LABELS}: 164 labels, expected 165"),
+        (None, " ".join(COORD_LABELS).replace("X02", "X99"), 2,
+         f"{_LABELS}: token 4 is 'X99', expected 'X02'"),
+        (None, " ".join(COORD_LABELS).replace("X01", "x99"), 2,
+         f"{_LABELS}: token 1 is 'x99', expected 'X01'"),
+        (None, " ", 2, "missing second header line (X01 Y01 Z01 ... Z61)"),
     ],
-)
-def test_bad_headers(tmp_path, head1, head2, line, needle):
+)  # fmt: skip
+def test_bad_headers(tmp_path, head1, head2, line, reason):
     path = _file(tmp_path, [_row(1)], head1=head1, head2=head2)
     with pytest.raises(FormatError) as info:
         read_mocap(path)
-    assert info.value.line == line and needle in str(info.value)
+    assert (info.value.line, info.value.reason) == (line, reason)
+    assert str(info.value) == f"{path}, line {line}: {reason}"
+
+
+def test_foreign_bytes_in_a_header_are_shown_not_raised(tmp_path):
+    path = _file(tmp_path, [_row(1)])
+    path.write_bytes(path.read_bytes().replace(b"Frame#", b"Fr\xffme#", 1))
+    with pytest.raises(FormatError, match="found 'Fr\ufffdme# Time CH1'"):
+        read_mocap(path)
+    path = _file(tmp_path, [_row(1)])
+    path.write_bytes(path.read_bytes().replace(b"X01", b"X\xff1", 1))
+    with pytest.raises(FormatError, match="token 1 is 'X\ufffd1', expected 'X01'"):
+        read_mocap(path)
 
 
 def test_empty_file(tmp_path):
     path = tmp_path / "e.txt"
     path.write_text("  \n")
-    with pytest.raises(FormatError, match="empty file"):
+    with pytest.raises(
+        FormatError, match=rf"^{path}: empty file; expected a MOCAP_rotated header and data rows$"
+    ):
+        read_mocap(path)
+    path.write_text("\n\n" + _row(1) + "\n")  # rows below two blank lines: not empty
+    with pytest.raises(FormatError, match=f"line 1: missing or foreign header: {_EXPECTED}"):
         read_mocap(path)
 
 
@@ -196,34 +263,53 @@ def test_read_emo_evaluation(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("text", "line", "needle"),
+    ("text", "line", "reason"),
     [
-        ("[6.2901 - 8.2357] Ses01F_impro01_F000 neu [2.5, 2.5, 2.5]\n", 1, "does not match"),
-        ("[6.29 - 8.23]\tSes01F_F000\tneu\t[2.5000, 2.5000]\n", 1, "does not match"),
-        ("[8.2901 - 6.2357]\tS_F000\tneu\t[2.5000, 2.5000, 2.5000]\n", 1, "ends"),
-        ("C-E2:\tNeutral;\t()\n", 1, "before any turn line"),
-        (
-            "[6.2901 - 8.2357]\tS_F000\tneu\t[2.5000, 2.5000, 2.5000]\nhello there\n",
-            2,
-            "expected a turn line",
-        ),
+        ("[6.2901 - 8.2357] Ses01F_impro01_F000 neu [2.5, 2.5, 2.5]\n", 1,
+         f"{_NO_MATCH}: '[6.2901 - 8.2357] Ses01F_impro01_F000 neu [2.5, 2.5, 2.5]'"),
+        ("[6.29 - 8.23]\tSes01F_F000\tneu\t[2.5000, 2.5000]\n", 1,
+         f"{_NO_MATCH}: '[6.29 - 8.23]\\tSes01F_F000\\tneu\\t[2.5000, 2.5000]'"),
+        ("[8.2901 - 6.2357]\tS_F000\tneu\t[2.5000, 2.5000, 2.5000]\n", 1,
+         "turn ends (6.2357) before it starts (8.2901)"),
+        ("C-E2:\tNeutral;\t()\n", 1, "evaluator line before any turn line: 'C-E2:\\tNeutral;\\t()'"),
+        ("[6.2901 - 8.2357]\tS_F000\tneu\t[2.5000, 2.5000, 2.5000]\nhello there\n", 2,
+         "expected a turn line '[START - END] ...' or an evaluator line, got 'hello there'"),
     ],
-)
-def test_bad_emo_lines(tmp_path, text, line, needle):
+)  # fmt: skip
+def test_bad_emo_lines(tmp_path, text, line, reason):
     path = tmp_path / "emo.txt"
     path.write_text(text)
     with pytest.raises(FormatError) as info:
         read_emo_evaluation(path)
-    assert info.value.line == line and needle in str(info.value) and str(path) in str(info.value)
+    assert (info.value.line, info.value.reason) == (line, reason)
+    assert str(info.value) == f"{path}, line {line}: {reason}"
+
+
+def test_emo_turns_of_no_length_trailing_blanks_and_foreign_bytes(tmp_path):
+    path = tmp_path / "emo.txt"
+    path.write_bytes(
+        b"[6.2901 - 6.2901]\tS_F000\tneu\t[2.5000, 3.0000, 3.5000]   \nC-E2:\tNeutr\xffl;\t()\n"
+    )
+    (turn,) = read_emo_evaluation(path)
+    assert (turn.start, turn.end) == (6.2901, 6.2901)  # a turn may last no time
+    assert (turn.valence, turn.arousal, turn.dominance) == (2.5, 3.0, 3.5)
+    assert turn.votes == ("C-E2:\tNeutr\ufffdl;\t()",)
+    nested = write_emo_evaluation(tmp_path / "new" / "deeper" / "emo.txt", [turn])
+    assert read_emo_evaluation(nested) == [turn]
 
 
 def test_emo_without_turns_or_empty(tmp_path):
     path = tmp_path / "emo.txt"
     path.write_text("% header only\n")
-    with pytest.raises(FormatError, match="no turn lines"):
+    with pytest.raises(
+        FormatError,
+        match=re.escape(f"{path}: no turn lines found; expected '[START - END] ...' lines"),
+    ):
         read_emo_evaluation(path)
     path.write_text("")
-    with pytest.raises(FormatError, match="empty file"):
+    with pytest.raises(
+        FormatError, match=rf"^{path}: empty file; expected EmoEvaluation turn lines$"
+    ):
         read_emo_evaluation(path)
 
 
@@ -240,7 +326,10 @@ def test_label_frames():
     assert labels[time == 0.5][0] == "other"  # outside every turn
     assert label_frames(time, turns, merge_excited=True)[time == 3.5][0] == "happy"
     only_f = label_frames(time, turns, speaker="F", merge_excited=True)
-    assert only_f[time == 3.5][0] == "other"
+    assert only_f[time == 3.5][0] == "other" and only_f[time == 5.5][0] == "sad"
+    only_m = label_frames(time, turns, speaker="M", merge_excited=True)
+    assert only_m[time == 3.5][0] == "happy" and only_m[time == 1.5][0] == "other"
+    assert expression_of("exc") == "other" and expression_of("exc", True) == "happy"
     with pytest.raises(ValueError, match="speaker"):
         label_frames(time, turns, speaker="X")
 
@@ -251,6 +340,9 @@ def test_overlapping_turns_that_disagree_become_other():
     assert labels[time == 1.5][0] == "angry"
     assert labels[time == 2.5][0] == "other"
     assert labels[time == 3.5][0] == "sad"
+    # a third turn that agrees with the first does not undo the disagreement
+    agree = [_turn(1.0, 3.0, "ang"), _turn(2.0, 4.0, "sad", "S_M000"), _turn(2.0, 3.0, "ang")]
+    assert label_frames(time, agree)[time == 2.5][0] == "other"
 
 
 def _release(tmp_path: Path) -> Path:
@@ -269,7 +361,7 @@ def _release(tmp_path: Path) -> Path:
     return root
 
 
-def test_open_session_pairs_files_including_the_1b_oddity(tmp_path):
+def test_open_session_pairs_files_including_the_1b_oddity(tmp_path, points_at_caller):
     root = _release(tmp_path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -282,8 +374,26 @@ def test_open_session_pairs_files_including_the_1b_oddity(tmp_path):
     d = session["Ses01F_impro01"]
     assert d.actor == "F" and d.mocap.xyz.shape == (5, 55, 3) and len(d.turns) == 3
     assert d.frame_labels().shape == (5,)
+    assert session.root == root
+    points_at_caller(caught[0], __file__)
+    assert str(caught[0].message) == (
+        "open_session: 1 label file(s) without a motion file: Ses05F_script03_2.txt"
+    )
+    (root / "Session5" / "dialog" / "EmoEvaluation" / "Ses05M_script09.txt").write_text(EMO)
+    with pytest.warns(UserWarning) as two:
+        open_session(root)
+    assert str(two[0].message).endswith(
+        "2 label file(s) without a motion file: Ses05F_script03_2.txt, Ses05M_script09.txt"
+    )
+    late = Mocap(np.arange(1, 6), np.array([6.5, 9.0, 10.5, 11.2, 12.0]), np.zeros((5, 55, 3)))
+    dialog = Dialog("Ses01F_late", write_mocap(tmp_path / "late.txt", late), d.labels_path)
+    assert dialog.frame_labels().tolist() == ["neutral", "other", "angry", "other", "other"]
+    assert dialog.frame_labels(merge_excited=True)[4] == "happy"  # keywords passed on
     assert [x.name for x in open_session(root, sessions=(1,))] == ["Ses01F_impro01"]
     assert len(open_session(root / "Session1")) == 1
+    extra = root / "SessionExtra" / "dialog" / "MOCAP_rotated"
+    write_mocap(extra / "Ses01F_extra.txt", _mocap(3), decimals=3)
+    assert [x.name for x in open_session(root, sessions=(1,))] == ["Ses01F_impro01"]
 
 
 def test_open_session_errors(tmp_path):
@@ -307,6 +417,53 @@ def test_speaker_frames():
     assert time[speaker_frames(time, turns, "M")].tolist() == [3.0, 3.5, 4.0]
     with pytest.raises(ValueError, match="speaker"):
         speaker_frames(time, turns, "X")
+
+
+def test_the_frame_rate_estimate_from_first_and_last_rows():
+    from retarget_lib.iemocap import DEFAULT_FPS, _estimate_fps
+
+    def fps(frame, time):
+        return _estimate_fps(np.array(frame, float), np.array(time, float))
+
+    assert fps([1, 2], [0.0, 1 / 60]) == 60.0  # two rows are enough
+    assert fps([1, 2, 7], [0.5, 0.5, 0.6]) == 60.0  # a repeated (rounded) time is fine
+    assert fps([1, 2, 7], [0.0, 0.6, 0.6]) == 10.0
+    assert fps([1, 2], [0.5, 0.5]) == DEFAULT_FPS == fps([1], [0.5])
+    assert fps([0, 1000], [0.0, 7.0]) == 142.857  # to 0.001
+
+
+def test_mocap_checks_its_rate_and_keeps_its_fields():
+    with pytest.raises(ValueError, match=r"^fps must be positive, got 0$"):
+        Mocap(np.arange(2), np.zeros(2), np.zeros((2, 55, 3)), fps=0)
+    assert Mocap(np.arange(2), np.zeros(2), np.zeros((2, 55, 3)), fps=0.5).fps == 0.5
+    three = ("CH1", "CH2", "CH3")
+    m = Mocap(np.arange(4), np.arange(4) / 60, np.ones((4, 3, 3)), three, 60.0, Path("a.txt"))
+    for other in (m.take(slice(1, 3)), m.replace_xyz(np.zeros((4, 3, 3)))):
+        assert (other.names, other.fps, other.source) == (three, 60.0, Path("a.txt"))
+    moved = m.replace_xyz(np.zeros((4, 3, 3)))
+    np.testing.assert_array_equal(moved.frame, m.frame)
+    np.testing.assert_array_equal(moved.time, m.time)
+    assert not moved.xyz.any()
+
+
+def test_write_mocap_refuses_what_it_cannot_write(tmp_path):
+    m = _mocap(3)
+    with pytest.raises(
+        ValueError, match=r"^write_mocap: decimals must be None or an integer >= 0, got -1$"
+    ):
+        write_mocap(tmp_path / "a.txt", m, decimals=-1)
+    with pytest.raises(ValueError, match=r"got '3'$"):
+        write_mocap(tmp_path / "a.txt", m, decimals="3")  # type: ignore[arg-type]
+    lines = write_mocap(tmp_path / "a.txt", m, decimals=0).read_text().splitlines()
+    assert lines[2].split()[:2] == ["1", "0"]
+    lines = write_mocap(tmp_path / "a.txt", m, decimals=2).read_text().splitlines()
+    assert lines[3].split()[:2] == ["2", "0.51"]
+    swapped = Mocap(m.frame, m.time, m.xyz, MARKERS[::-1])
+    with pytest.raises(
+        ValueError, match=r"^write_mocap: mocap.names must be MARKERS in file order, got \('RHD'"
+    ):
+        write_mocap(tmp_path / "a.txt", swapped)
+    assert read_mocap(tmp_path / "a.txt").frame.dtype == np.int64
 
 
 def test_the_frame_rate_comes_from_the_frames_and_times(tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -80,10 +82,13 @@ def test_flattened_frames_and_other_feature_sizes_are_accepted():
 
 
 def test_clipping_keeps_weights_in_range_and_can_be_turned_off():
-    centres, targets, query = _frames(30), _targets(30), _frames(400, seed=9) * 1.3
+    centres, targets = _frames(30), _targets(30)
+    mean = centres.mean(axis=0)
+    query = np.concatenate([mean + k * (centres - mean) for k in (-3, 0.5, 2)])
     raw = RBFN(clip=False).fit(centres, targets).predict(query)
     clipped = RBFN().fit(centres, targets).predict(query)
-    assert raw.min() < 0 or raw.max() > 1  # extrapolation leaves the range
+    # extrapolation leaves the range on both sides; interpolation stays inside
+    assert (raw < 0).any() and (raw > 1).any() and ((raw > 0) & (raw < 1)).mean() > 0.5
     np.testing.assert_array_equal(clipped, np.clip(raw, 0, 1))
 
 
@@ -174,3 +179,78 @@ def test_the_ridge_is_added_once_to_the_kernel_matrix():
     h = np.sqrt(d2 + nearest[None, :])  # the Hardy kernel with each centre's width
     net = RBFN(ridge=0.5).fit(x, t)
     np.testing.assert_allclose(net.coef, np.linalg.solve(h + 0.5 * np.eye(30), t), rtol=1e-9)
+
+
+def test_each_kernel_of_a_squared_distance_and_a_squared_width():
+    r2, s2 = np.array([3.0, 0.0]), np.array([1.0, 1.0])
+    expected = {
+        "hardy": [2.0, 1.0],
+        "gaussian": [np.exp(-3.0), 1.0],
+        "inverse_multiquadric": [0.5, 1.0],
+        "thin_plate": [0.5 * 3.0 * np.log(3.0), 0.0],  # r² log r, 0 at r = 0
+    }
+    for kernel, values in expected.items():
+        np.testing.assert_allclose(rbf._KERNEL_FUNCTIONS[kernel](r2.copy(), s2), values)
+
+
+def test_one_dimensional_targets_two_frames_and_many_queries():
+    x = np.array([[0.0], [1.0]])
+    net = RBFN(clip=False).fit(x, np.array([0.25, 0.75]))  # (N,) targets: one output
+    np.testing.assert_allclose(net.predict(x), [[0.25], [0.75]], atol=1e-12)
+    query = np.linspace(-1.0, 2.0, 2 * rbf._CHUNK + 60)[:, None]  # more than two chunks
+    whole = net.predict(query)
+    np.testing.assert_allclose(whole[-60:], net.predict(query[-60:]), rtol=1e-12)
+    assert np.isfinite(whole).all()
+
+
+def test_more_messages_name_what_is_wrong():
+    with pytest.raises(
+        ValueError,
+        match=r"^frames must be \(N, 53, 3\) face markers or \(N, D\) features, got shape \(4,\)$",
+    ):
+        rbf.as_features(np.zeros(4))
+    holes = np.zeros((3, 6))
+    holes[1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"in 1 rows \(first: row 1\); clean the frames first$"):
+        rbf.as_features(holes)
+    bad = np.zeros((3, 14))
+    bad[0, 0] = np.inf
+    with pytest.raises(ValueError, match=r"^RBFN.fit: weights has missing or infinite values$"):
+        RBFN().fit(_frames(3), bad)
+    with pytest.raises(
+        RuntimeError, match=r"^RBFN: call fit\(frames, weights\) before predicting$"
+    ):
+        RBFN().predict(_frames(2))
+    with pytest.raises(ValueError, match=r"^frames must be \(N, 53, 3\), got \(4, 53, 2\)$"):
+        rbf.minmax_markers(np.zeros((4, 53, 2)))
+    with (
+        np.errstate(all="ignore"),  # the squared distance overflows, on purpose
+        pytest.raises(ValueError, match=r"non-finite weights for kernel 'hardy'; try ridge > 0$"),
+    ):
+        RBFN().fit(np.array([[0.0], [1e200]]), np.array([[0.0], [1.0]]))
+
+
+def _repeated(groups: int) -> np.ndarray:
+    frames = _frames(2 * groups + 2)
+    frames[groups : 2 * groups] = frames[:groups]
+    return frames
+
+
+def test_repeated_frames_are_listed_up_to_five_groups(points_at_caller):
+    targets = _targets(14)
+    with pytest.raises(ValueError) as five:
+        RBFN().fit(_repeated(5)[:12], targets[:12])
+    assert re.fullmatch(
+        r"RBFN.fit: 5 training frames occur more than once \(rows (\d, \d; ){4}\d, \d\); "
+        r"identical centres make H singular. Remove them or pass on_duplicate='merge'",
+        str(five.value),
+    )
+    with pytest.raises(ValueError, match=r"\(rows (\d+, \d+; ){4}\d+, \d+ ...\); identical"):
+        RBFN().fit(_repeated(6), targets)
+    with pytest.warns(UserWarning) as caught:
+        net = RBFN(on_duplicate="merge").fit(_repeated(6), targets)
+    points_at_caller(caught[0], __file__)
+    assert str(caught[0].message) == (
+        "RBFN.fit: merged 6 repeated training frames into 6 centres (targets averaged)"
+    )
+    assert len(net.centres) == 8

@@ -1,4 +1,5 @@
-"""The RNN retargeter: weight classes, stacked training, prediction, storage, post-processing."""
+"""The RNN retargeter: stacked training, prediction, storage, post-processing (its weight
+classes are tested in test_quantise.py)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 import torch
 
 from retarget_lib.markers import BLENDSHAPES
-from retarget_lib.rnn import RNNConfig, RNNRetargeter, fit_many, fit_shared, postprocess, quantise
+from retarget_lib.rnn import RNNConfig, RNNRetargeter, fit_many, fit_shared, postprocess
 from retarget_lib.rnn.batched import (
     ENV_MALLOC,
     ModelSpec,
@@ -27,41 +28,6 @@ from retarget_lib.rnn.batched import (
     train_one_by_one,
     window_flops,
 )
-
-# ------------------------------------------------------------------ quantise
-
-
-@pytest.mark.parametrize("scheme", quantise.SCHEMES)
-def test_split_and_join_are_an_exact_bijection_on_hundredths(scheme):
-    v = np.arange(101)
-    first, second = quantise.split_weights(v / 100, scheme)
-    np.testing.assert_array_equal(np.rint(100 * quantise.join_weights(first, second, scheme)), v)
-    pairs = set(zip(first.tolist(), second.tolist(), strict=True))
-    assert len(pairs) == 101
-    sizes = quantise.n_second(scheme)
-    assert all(0 <= s < sizes[f] for f, s in pairs)
-
-
-def test_dozen_sizes_follow_section_5_3_1():
-    assert quantise.n_first("basic") == 101 and set(quantise.n_second("basic")) == {1}
-    assert quantise.n_second("ceil") == (1,) + (10,) * 10
-    assert quantise.n_second("floor") == (10,) * 10 + (1,)
-    assert quantise.n_second("round") == (5,) + (10,) * 9 + (6,)
-    assert quantise.dozens("ceil")[1] == tuple(range(1, 11))
-    assert quantise.dozens("round")[10] == tuple(range(95, 101))
-
-
-def test_weights_round_half_up_and_are_clipped():
-    np.testing.assert_array_equal(quantise.to_integers([0.005, 0.015, -0.2, 1.3]), [1, 2, 0, 100])
-    first, _ = quantise.split_weights(np.array([0.05, 0.15]), "round")
-    np.testing.assert_array_equal(first, [1, 2])  # halves up
-    with pytest.raises(ValueError, match="scheme must be"):
-        quantise.split_weights(np.zeros(3), "nearest")
-    with pytest.raises(ValueError, match="outside its dozen"):
-        quantise.join_weights(np.array([0]), np.array([3]), "ceil")
-    with pytest.raises(ValueError, match="finite"):
-        quantise.to_integers([np.nan])
-
 
 # ------------------------------------------------------------ stacked models
 
