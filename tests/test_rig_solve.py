@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+import warnings
+
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
@@ -10,7 +13,7 @@ from retarget_lib import evaluate
 from retarget_lib.iemocap import Mocap
 from retarget_lib.markers import BLENDSHAPES
 from retarget_lib.rig import Rig, RigFileError, read_rig, write_rig
-from retarget_lib.solve import _reference, fit_cost, solve
+from retarget_lib.solve import _hill_climb, _reference, fit_cost, solve
 
 
 def _rig(seed: int = 0, correlated: bool = True) -> Rig:
@@ -399,3 +402,156 @@ def test_the_hill_climber_halves_its_step():
     np.testing.assert_allclose(w[0], truth, atol=1e-12)
     coarse = solve(rig.reconstruct(truth)[None], rig, "hill_climb", start=0.1, stop=0.1)
     assert abs(coarse[0, 0] - 0.35) == pytest.approx(0.05)  # without the halving: a step off
+
+
+# --- each layer of the exact solve alone, on the book's flickering frames ------------------
+
+
+@functools.cache
+def _book_problem() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Rig]:
+    """The book slice as G, c, its frames, the BVLS optimum of every frame, and the rig."""
+    frames, rig = _book_slice()
+    a = rig.basis
+    c = (frames.reshape(len(frames), -1) - rig.neutral.reshape(-1)) @ a
+    best = np.array([_bvls(rig, f) for f in frames])
+    return a.T @ a, c, frames, best, rig
+
+
+def _costs_match(w: np.ndarray, rows: np.ndarray | slice = slice(None)) -> None:
+    _, _, frames, best, rig = _book_problem()
+    mine, theirs = fit_cost(frames[rows], rig, w), fit_cost(frames[rows], rig, best[rows])
+    np.testing.assert_allclose(mine, theirs, rtol=1e-9, atol=1e-9)
+
+
+def test_the_monotone_finish_alone_reaches_the_optimum_from_any_start():
+    from retarget_lib.solve import _Inverses, _primal_active_set
+
+    gram, c, _, _, _ = _book_problem()
+    inverses = _Inverses(gram)
+    rng = np.random.default_rng(40)
+    for start in (np.zeros(c.shape), np.ones(c.shape), rng.uniform(-0.5, 1.5, size=c.shape)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the divisions by a zero step are silenced
+            w, left = _primal_active_set(gram, c, start, 1e-10 * np.abs(c).max(), 200, inverses)
+        assert not left.any() and w.min() >= 0.0 and w.max() <= 1.0
+        _costs_match(w)
+    _, left = _primal_active_set(gram, c, np.zeros(c.shape), 1e-10 * np.abs(c).max(), 2, inverses)
+    assert left.mean() > 0.5  # two steps are too few for most rows: they are handed on
+
+
+def test_the_primal_dual_rounds_settle_almost_every_row_and_settled_rows_are_optimal():
+    from retarget_lib.solve import _box_qp_dense
+
+    gram, c, _, best, _ = _book_problem()
+    w, unsettled = _box_qp_dense(gram, c)  # the rounds alone: no monotone finish, no BVLS
+    assert unsettled.mean() < 0.05, unsettled.mean()
+    _costs_match(w[~unsettled], ~unsettled)
+    at_bounds = np.where(best < 1e-9, 0.0, np.where(best > 1.0 - 1e-9, 1.0, best))
+    warm, unsettled_warm = _box_qp_dense(gram, c, at_bounds)  # the optimum's sets: one round
+    assert not unsettled_warm.any()
+    _costs_match(warm)
+
+
+def test_the_cached_and_the_direct_solves_of_a_pair_of_sets_agree():
+    from retarget_lib.solve import _Inverses, _solve_free, _solve_sets
+
+    gram, c, _, _, _ = _book_problem()
+    rng = np.random.default_rng(41)
+    low = rng.random(c.shape) < 0.4
+    high = ~low & (rng.random(c.shape) < 0.2)
+    high[:50] = ~low[:50]  # rows with no free weight
+    low[50:100], high[50:100] = True, False
+    low[50:100, 3] = False  # rows with one free weight
+    direct, singular = _solve_free(gram, c, low, high)
+    cached, singular_cached = _solve_sets(c, low, high, _Inverses(gram))
+    assert not singular.any() and not singular_cached.any()
+    np.testing.assert_allclose(direct, cached, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(direct[:50], high[:50])
+    free = ~(low | high)
+    # the free weights solve their block of G w = c with the others held
+    resid = c - direct @ gram
+    np.testing.assert_allclose(resid[free], 0.0, atol=1e-8 * np.abs(c).max())
+
+
+def test_the_exact_rounds_alone_leave_nothing_unsettled_on_the_book_frames():
+    from retarget_lib.solve import _box_qp_exact
+
+    gram, c, _, _, _ = _book_problem()
+    w, unsettled = _box_qp_exact(gram, c)  # rounds, then the monotone finish
+    assert not unsettled.any()
+    _costs_match(w)
+
+
+def test_hill_climbing_respects_the_box_while_it_climbs():
+    # two coupled weights whose unconstrained optimum (2, -0.5) lies outside the box: the climb
+    # must stop the first at 1, and the second's moves must see it there
+    gram = np.array([[1.0, 0.6], [0.6, 1.0]])
+    c = (gram @ np.array([2.0, -0.5]))[None, :]
+    w = _hill_climb(gram, c, 0.1, 0.001)
+    best = lsq_linear(np.linalg.cholesky(gram).T, np.linalg.solve(np.linalg.cholesky(gram), c[0]),
+                      bounds=(0.0, 1.0), method="bvls").x  # fmt: skip
+    np.testing.assert_allclose(w[0], best, atol=2e-3)
+    assert w[0, 0] == 1.0
+
+
+def test_a_singular_block_is_marked_and_its_batch_still_solved():
+    from retarget_lib.solve import _solve_free
+
+    gram = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 2.0]])  # weights 0, 1 alike
+    c = np.array([[1.0, 1.0, 1.0], [0.5, 0.3, 0.8]])
+    low = np.array([[False, False, True], [False, True, False]])  # free {0, 1}, then {0, 2}
+    out, singular = _solve_free(gram, c, low, np.zeros_like(low))
+    assert singular.tolist() == [True, False]
+    np.testing.assert_allclose(out[1], [0.5, 0.0, 0.4])
+
+
+def test_the_reference_solver_is_plain_bvls_unless_given_a_ridge():
+    rig = _rig(42)
+    frame = _frames(rig, 1, 43)[0]
+    every = np.ones(159, dtype=bool)
+    np.testing.assert_allclose(_reference(frame, rig, every), _bvls(rig, frame), atol=1e-12)
+    np.testing.assert_allclose(
+        _reference(frame, rig, every, 0.5), _ridge_bvls(rig, frame, 0.5), atol=1e-12
+    )
+
+
+def test_solve_names_shapes_empty_frames_and_climber_steps_exactly():
+    rig = _rig()
+    with pytest.raises(
+        ValueError,
+        match=r"^solve: frames must have shape \(T, 53, 3\), got \(4, 55, 3\) "
+        r"\(use mocap\.face for the 53 face markers\)$",
+    ):
+        solve(np.zeros((4, 55, 3)), rig)
+    with pytest.raises(
+        ValueError, match=r"^solve: frames must have shape \(T, 53, 3\), got \(4, 53, 2\)$"
+    ):
+        solve(np.zeros((4, 53, 2)), rig)
+    frames = _frames(rig, 5)
+    frames[[1, 3]] = np.nan
+    with pytest.raises(
+        ValueError, match=r"^solve: frame 1 has no known coordinate; nothing to fit$"
+    ):
+        solve(frames, rig)
+    for start, stop in ((1.5, 0.1), (0.1, 0.0)):
+        with pytest.raises(
+            ValueError,
+            match=rf"^solve: need 0 < stop <= start <= 1, got start={start}, stop={stop}$",
+        ):
+            solve(np.zeros((4, 53, 3)), rig, "hill_climb", start=start, stop=stop)
+    assert solve(_frames(rig, 3), rig, "hill_climb", start=1.0, stop=0.5).shape == (3, 14)
+
+
+def test_one_gappy_frame_and_the_climber_on_gappy_frames():
+    rig = _rig(44)
+    frames = _frames(rig, 30, 45)
+    frames[7, 12] = np.nan  # exactly one frame misses coordinates
+    w = solve(frames, rig)
+    assert (
+        fit_cost(frames[7:8], rig, w[7:8])[0]
+        <= fit_cost(frames[7:8], rig, _bvls(rig, frames[7])[None])[0] * (1 + 1e-9) + 1e-12
+    )
+    frames[20, 3, 1] = np.nan  # a second pattern of gaps: the climber solves every group
+    climbed = solve(frames, rig, "hill_climb")
+    assert np.isfinite(climbed).all() and climbed.min() >= 0 and climbed.max() <= 1
+    np.testing.assert_allclose(climbed, solve(frames, rig), atol=0.05)
