@@ -547,6 +547,7 @@ def test_one_gappy_frame_and_the_climber_on_gappy_frames():
     frames = _frames(rig, 30, 45)
     frames[7, 12] = np.nan  # exactly one frame misses coordinates
     w = solve(frames, rig)
+    assert np.isfinite(w).all()
     assert (
         fit_cost(frames[7:8], rig, w[7:8])[0]
         <= fit_cost(frames[7:8], rig, _bvls(rig, frames[7])[None])[0] * (1 + 1e-9) + 1e-12
@@ -555,3 +556,39 @@ def test_one_gappy_frame_and_the_climber_on_gappy_frames():
     climbed = solve(frames, rig, "hill_climb")
     assert np.isfinite(climbed).all() and climbed.min() >= 0 and climbed.max() <= 1
     np.testing.assert_allclose(climbed, solve(frames, rig), atol=0.05)
+
+
+def test_rows_that_reach_bvls_keep_the_ridge(monkeypatch):
+    import retarget_lib.solve as module
+
+    frames, rig = _book_slice()
+    frames = frames[:1000]
+    monkeypatch.setattr(module, "_PDAS_ROUNDS", 0)  # one round, then
+    monkeypatch.setattr(module, "_ACTIVE_SET_STEPS", 1)  # the finish gives up at once
+    referred = _counting(monkeypatch, "_reference")
+    w = solve(frames, rig, ridge=30.0)
+    assert referred["rows"] >= 10
+    best = np.array([_ridge_bvls(rig, f, 30.0) for f in frames])
+    np.testing.assert_allclose(
+        _objective(rig, frames, w, 30.0), _objective(rig, frames, best, 30.0), rtol=1e-9
+    )
+
+
+def test_the_monotone_finish_hands_on_a_row_whose_block_is_singular():
+    from retarget_lib.solve import _Inverses, _primal_active_set
+
+    gram = np.array([[1.0, 1.0], [1.0, 1.0]])  # two shapes that move the markers alike
+    _, left = _primal_active_set(gram, np.array([[0.5, 0.5]]), np.full((1, 2), 0.3), 1e-10, 50,
+                                 _Inverses(gram))  # fmt: skip
+    assert left.tolist() == [True]
+
+
+def test_two_identical_shapes_are_solved_to_the_optimum_by_the_cached_path():
+    # their blocks are singular only up to rounding: numpy inverts them without an error,
+    # into nonsense, which once gave answers up to 21 % worse than the optimum
+    base = _rig(50)
+    deltas = base.deltas.copy()
+    deltas[13] = deltas[12]
+    rig = Rig(base.neutral, deltas)
+    frames = _frames(rig, 3000, 51, noise=2.0)
+    _assert_optimal(frames, rig, solve(frames, rig))

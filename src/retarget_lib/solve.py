@@ -168,6 +168,11 @@ class _Inverses:
                         inverses[j] = np.linalg.inv(system)
                     except np.linalg.LinAlgError:
                         bad[j] = True
+            # a block singular up to rounding inverts without an error, into nonsense: an
+            # inverse that does not give back the identity counts as singular
+            off = np.abs(inverses @ systems - np.eye(m)).max(axis=(1, 2), initial=0.0)
+            bad |= ~(off < 1e-6)
+            inverses[bad] = 0.0
             slots[these] = self._store(m, inverses, index, bad) + np.arange(len(these))
         keys, slots = np.concatenate([self.keys, keys]), np.concatenate([self.slots, slots])
         order = np.argsort(keys)
@@ -531,7 +536,7 @@ def solve(
         raise ValueError(f"solve: ridge must be a finite number >= 0, got {ridge}")
     frames, gaps = _check(frames, rig)
     k = rig.basis.shape[1]
-    weights = np.empty((len(frames), k))
+    weights = np.full((len(frames), k), np.nan)  # a frame no group covered would show as NaN
     for rows, gram, c, known in _normal_equations(frames, gaps, rig):
         gram = gram + ridge * np.eye(k) if ridge else gram
         if method == "hill_climb":
