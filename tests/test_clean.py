@@ -485,6 +485,17 @@ def test_fast_equals_reference_on_long_runs_of_rejections():
     assert jump[-1, 6, 2]
 
 
+def test_fast_equals_reference_on_a_whole_number_of_blocks():
+    """1024 frames: the steps are scanned in blocks of 512, and the last one ends the recording."""
+    rng = np.random.default_rng(12)
+    xyz = _face(1024, seed=5)[:, marker_index(list(SMALL))]
+    xyz[rng.integers(0, 1024, 40), rng.integers(0, len(SMALL), 40), rng.integers(0, 3, 40)] += 9.0
+    xyz[1023, 4, 0] += 9.0  # a spike on the very last frame
+    fast = clean(xyz, names=SMALL)
+    _assert_same(fast, clean_reference(xyz, names=SMALL))
+    assert fast[1].jump[1023, 4, 0]
+
+
 # --- judging against known faults ------------------------------------------
 
 

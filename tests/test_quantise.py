@@ -86,3 +86,10 @@ def test_join_refuses_classes_that_name_no_weight():
     assert quantise.join_weights([0], [4], "round").tolist() == [0.04]
     with pytest.raises(ValueError, match=r"^weights must be finite to be turned into classes$"):
         quantise.to_integers([0.5, np.inf])
+
+
+def test_classes_given_as_floats_are_read_as_integers():
+    # a classifier's outputs may arrive as floats (an argmax kept in a float array)
+    np.testing.assert_allclose(
+        quantise.join_weights(np.array([1.0]), np.array([2.0]), "floor"), [0.12]
+    )

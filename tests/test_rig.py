@@ -71,3 +71,16 @@ def test_the_rig_file_keeps_its_description_sorted(tmp_path):
     with np.load(path) as z:
         assert str(z["about"]) == '{"a": 2, "b": 1}'
     assert read_rig(path)[1] == json.loads('{"a": 2, "b": 1}')
+
+
+def test_a_rig_keeps_float64_copies_and_refuses_holes_and_deep_weights():
+    rig = Rig(np.zeros((53, 3), dtype=int), np.ones((14, 53, 3), dtype=np.float32))
+    assert rig.neutral.dtype == np.float64 and rig.deltas.dtype == np.float64
+    holes = np.ones((14, 53, 3))
+    holes[2, 5, 1] = np.nan
+    with pytest.raises(
+        ValueError, match=r"^Rig: neutral and deltas must be finite \(clean the poses first\)$"
+    ):
+        Rig(np.zeros((53, 3)), holes)
+    with pytest.raises(ValueError, match=r"got \(2, 3, 14\)$"):
+        rig.reconstruct(np.zeros((2, 3, 14)))
