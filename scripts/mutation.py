@@ -301,12 +301,12 @@ def main() -> int:
         work = WORK / _slug(module)
         if not (work / "mutants").is_dir():
             rows.append(f"| {module} | not run | | | | | | |")
-            failed += [module] if module in args.modules else []
+            failed += [(module, "not run")] if module in args.modules else []
             continue
         mutants = _results(module, work)
         if any(m.status == "not checked" for m in mutants):
             rows.append(f"| {module} | unfinished run | | | | | | |")
-            failed.append(module)
+            failed.append((module, "its run did not finish"))
             continue
         survivors = [(m, _reason(m, module, reasons)) for m in mutants if m.status not in KILLED]
         killed = len(mutants) - len(survivors)
@@ -319,8 +319,10 @@ def main() -> int:
             f"| {100.0 * killed / len(mutants):.1f} % |"
         )
         sections += _section(module, survivors)
-        if score < FLOOR or unexplained:
-            failed.append(module)
+        if score < FLOOR:
+            failed.append((module, f"scores {score:.1f} %, under {FLOOR:.0f} %"))
+        if unexplained:
+            failed.append((module, f"{unexplained} survivor(s) without a reason"))
     REPORT.parent.mkdir(parents=True, exist_ok=True)
     REPORT.write_text(
         "\n".join(
@@ -343,10 +345,8 @@ def main() -> int:
         )
     )
     print(f"wrote {REPORT.relative_to(ROOT)}")
-    for module in failed:
-        print(
-            f"!! {module}: not run, unfinished, under {FLOOR:.0f} % or a survivor without a reason"
-        )
+    for module, why in failed:
+        print(f"!! {module}: {why}")
     return 1 if failed else 0
 
 
