@@ -3,7 +3,11 @@
 Target: one hour in memory in at most 20 s, for each actor. Writing has no
 target; it is timed because the default session is written once per cache.
 
-* ``--actor procedural`` (default): ``synth.simulate`` of one dialog.
+* ``--actor procedural`` (default): ``synth.simulate`` of one dialog. It has
+  no baseline: the procedural actor is this project's own model of a face
+  (a few dozen smooth controls moving marker offsets), with no other
+  implementation or library a user could pick to produce the same frames,
+  so its time is held against the target alone.
 * ``--actor scan``: Session 1's female scanned actor, her 14 dialogs (about an
   hour) simulated in memory with ``synth.scanned.simulate_dialog``. The
   marker motion is also timed against the baseline a user of the face model
@@ -107,7 +111,7 @@ def main() -> None:
     t0 = time.perf_counter()
     mocap, truth, turns = synth.simulate(args.seconds, seed=0)
     sim = time.perf_counter() - t0
-    print(f"frames: {len(mocap)}, turns: {len(turns)}")
+    print(f"frames: {len(mocap)}, turns: {len(turns)} (no baseline: see the module's docstring)")
     print(
         f"synth.simulate {label}: {sim:.1f} s (target <= {target:g} s, {target / sim:.1f}x headroom)"
     )
