@@ -83,10 +83,15 @@ class Mutant:
     now: str
 
 
+def _project() -> dict:
+    """The project's ``pyproject.toml``."""
+    with open(ROOT / "pyproject.toml", "rb") as f:
+        return tomllib.load(f)
+
+
 def _mutmut_version() -> str:
     """The mutmut the project pins (its ``mutation`` extra)."""
-    with open(ROOT / "pyproject.toml", "rb") as f:
-        extra = tomllib.load(f)["project"]["optional-dependencies"]["mutation"]
+    extra = _project()["project"]["optional-dependencies"]["mutation"]
     (pin,) = (p for p in extra if p.startswith("mutmut=="))
     return pin.split("==", 1)[1]
 
@@ -137,7 +142,7 @@ def _workdir(module: str) -> Path:
         "timeout_multiplier = 5.0\n"
         "timeout_constant = 2.0\n"
         "[tool.pytest.ini_options]\n"
-        'filterwarnings = ["error::FutureWarning:retarget_lib"]\n'
+        f"filterwarnings = {json.dumps(_project()['tool']['pytest']['ini_options']['filterwarnings'])}\n"
     )
     return work
 
