@@ -575,3 +575,82 @@ def test_fault_distances_split_by_kind():
         fault_distances(xyz[..., :2], ref[..., :2], {})
     with pytest.raises(ValueError, match="fault mask 'spike'"):
         fault_distances(xyz, ref, {"spike": spike[:2]})
+
+
+# --- paths the usual tests leave out -------------------------------------------------
+
+
+def test_messages_of_bad_input_are_exact():
+    mocap = Mocap(frame=np.arange(5), time=np.arange(5) / 120, xyz=_face(5))
+    with pytest.raises(ValueError) as err:
+        clean(mocap, names=MARKERS)
+    assert str(err.value) == "names must be None for a Mocap: its own names are used"
+    with pytest.raises(ValueError) as err:
+        clean(np.full((5, 55, 3), np.inf))
+    assert str(err.value) == "data must hold finite values or NaN (for missing); it holds inf"
+    with pytest.raises(ValueError) as err:
+        clean(np.zeros((5, 0, 3)), eyelid_rule=False)
+    assert str(err.value) == (
+        "data must have shape (T, M, 3) with T >= 1 frames and M >= 1 markers, got shape (5, 0, 3)"
+    )
+
+
+def test_unfillable_series_messages_name_the_rule_and_the_frame_count():
+    xyz = _face(7)  # 7 frames of 55 markers: the count must be the frames'
+    xyz[:, RLID] = NAN
+    with pytest.raises(ValueError) as err:
+        clean(xyz)
+    assert str(err.value) == (
+        "cannot fill marker RLID axis x: it is NaN in every frame (7 frames), "
+        "so there is no value to interpolate from"
+    )
+    xyz = _face(7)
+    xyz[:, LLID, 2] = xyz[:, LC8, 2] - 5.0
+    xyz[0, LLID] = NAN
+    with pytest.raises(ValueError) as err:
+        clean(xyz)
+    assert str(err.value) == (
+        "cannot fill marker LLID axis x: it is NaN or below its cheek marker (eyelid rule) "
+        "in every frame (7 frames), so there is no value to interpolate from"
+    )
+
+
+@pytest.mark.parametrize("layout", ["fortran", "float32", "strided"])
+def test_a_mocap_of_any_memory_layout_is_cleaned_like_a_plain_array(layout):
+    xyz = _face(40)
+    xyz[10:14, 5] = NAN
+    xyz[20, 7, 1] += 9.0
+    xyz = np.round(xyz, 2)  # exact in float32 as far as the comparison goes
+    stored = {
+        "fortran": np.asfortranarray(xyz),
+        "float32": xyz.astype(np.float32),
+        "strided": np.repeat(xyz, 2, axis=0)[::2],
+    }[layout]
+    mocap = Mocap(frame=np.arange(40), time=np.arange(40) / 120, xyz=stored)
+    out, report = clean(mocap)
+    expected, expected_report = clean(np.asarray(stored, dtype=np.float64))
+    assert out.xyz.dtype == np.float64 and out.xyz.flags.c_contiguous
+    np.testing.assert_array_equal(out.xyz, expected)
+    np.testing.assert_array_equal(report.jump, expected_report.jump)
+    assert not np.isnan(out.xyz).any()
+
+
+def test_a_run_longer_than_the_first_search_and_the_run_right_after_it():
+    """A long run whose first search round passes its 64-frame horizon without an end.
+
+    About 300 suspects make each round judge about 100 frames per suspect. The
+    offset of 200 mm on frames 300 to 499 of series 3 (marker 1, x) would take
+    the rule 400 frames to accept, so its run ends at frame 500, where the value
+    drops back; that drop is itself a suspect, judged against a rejected value,
+    and must not start a run. The spike at 501 must.
+    """
+    xyz = np.zeros((1000, 3, 3))
+    xyz[5:755:5, 0, 0] = 9.0  # 150 spikes in series 0: 300 suspects
+    xyz[300:500, 1, 0] = 200.0
+    xyz[501, 1, 0] = 9.0
+    fast = clean(xyz, eyelid_rule=False)
+    _assert_same(fast, clean_reference(xyz, eyelid_rule=False))
+    out, report = fast
+    assert report.jump[300:500, 1, 0].all() and report.jump[501, 1, 0]
+    assert report.jump[:, 1].sum() == 201 and report.jump.sum() == 351
+    np.testing.assert_array_equal(out, np.zeros_like(xyz))
