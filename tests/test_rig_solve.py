@@ -505,6 +505,30 @@ def test_a_singular_block_is_marked_and_its_batch_still_solved():
     np.testing.assert_allclose(out[1], [0.5, 0.0, 0.4])
 
 
+def test_more_rows_of_one_free_count_than_several_batches_are_all_solved():
+    """2,500 rows that all leave 15 of 20 weights free: three batches of direct solves."""
+    from retarget_lib.solve import _DENSE_CHUNK, _solve_free
+
+    rng = np.random.default_rng(5)
+    basis = rng.normal(size=(40, 20))
+    gram = basis.T @ basis
+    n = 2500
+    assert n > 2 * _DENSE_CHUNK
+    c = rng.normal(size=(n, 20))
+    fixed = np.argsort(rng.random((n, 20)), axis=1)[:, :5]  # five weights held per row
+    low, high = np.zeros((n, 20), dtype=bool), np.zeros((n, 20), dtype=bool)
+    np.put_along_axis(low, fixed[:, :3], True, axis=1)
+    np.put_along_axis(high, fixed[:, 3:], True, axis=1)
+    out, singular = _solve_free(gram, c, low, high)
+    assert not singular.any()
+    for row in (0, _DENSE_CHUNK, 2 * _DENSE_CHUNK, n - 1):
+        free = ~(low[row] | high[row])
+        rhs = c[row] - high[row] @ gram
+        expected = np.where(high[row], 1.0, 0.0)
+        expected[free] = np.linalg.solve(gram[np.ix_(free, free)], rhs[free])
+        np.testing.assert_allclose(out[row], expected, rtol=1e-9, atol=1e-12)
+
+
 def test_the_reference_solver_is_plain_bvls_unless_given_a_ridge():
     rig = _rig(42)
     frame = _frames(rig, 1, 43)[0]
