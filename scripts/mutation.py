@@ -50,7 +50,7 @@ TESTS: dict[str, tuple[str, ...]] = {
     "clean": ("test_clean.py",),
     "iemocap": ("test_iemocap.py",),
     "rnn/quantise": ("test_quantise.py",),
-    "rnn/batched": ("test_rnn.py", "test_kernel.py"),
+    "rnn/batched": ("test_rnn.py", "test_kernel.py", "test_batched.py"),
     "study": ("test_study.py",),
     "evaluate": ("test_evaluate.py", "test_cost.py", "test_survey.py", "test_rig_solve.py"),
 }
