@@ -279,6 +279,21 @@ def _section(module: str, survivors: list[tuple[Mutant, str | None]]) -> list[st
     return [*lines, ""]
 
 
+def _committed() -> dict[str, tuple[str, list[str]]]:
+    """Each module's table row and section in the report as it stands, kept for the modules
+    that have no run in this checkout (a fresh clone, or ``_build`` deleted)."""
+    if not REPORT.is_file():
+        return {}
+    text = REPORT.read_text(encoding="utf-8")
+    found = {}
+    for module in TESTS:
+        row = re.search(rf"^\| {re.escape(module)} \|.*$", text, re.M)
+        section = re.search(rf"^## {re.escape(module)}\n.*?(?=^## |\Z)", text, re.M | re.S)
+        if row and "not run" not in row.group(0) and section:
+            found[module] = (row.group(0), section.group(0).splitlines())
+    return found
+
+
 def _is_equivalent(why: str | None) -> bool:
     """A reason that shows the mutant behaves like the original (it starts so)."""
     return why is not None and why.startswith("Equivalent")
@@ -302,10 +317,13 @@ def main() -> int:
             print(f"==> mutmut on {module} ({', '.join(TESTS[module])})", flush=True)
             _mutmut(_workdir(module), "run", "--max-children", str(args.jobs))
     rows, sections, failed = [], [], []
+    before = _committed()
     for module in TESTS:
         work = WORK / _slug(module)
         if not (work / "mutants").is_dir():
-            rows.append(f"| {module} | not run | | | | | | |")
+            row, section = before.get(module, (f"| {module} | not run | | | | | | |", []))
+            rows.append(row)
+            sections += section
             failed += [(module, "not run")] if module in args.modules else []
             continue
         mutants = _results(module, work)
