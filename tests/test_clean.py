@@ -654,3 +654,12 @@ def test_a_run_longer_than_the_first_search_and_the_run_right_after_it():
     assert report.jump[300:500, 1, 0].all() and report.jump[501, 1, 0]
     assert report.jump[:, 1].sum() == 201 and report.jump.sum() == 351
     np.testing.assert_array_equal(out, np.zeros_like(xyz))
+
+
+def test_a_value_whose_line_has_a_step_of_exactly_max_step_in_floating_point_is_rejected():
+    """From 1.0 two frames on to the float just below 2.0: within 0.5 mm a frame overall, but
+    the line's first step rounds to exactly 0.5, which the rule rejects."""
+    xyz = _series_array([1.0, 100.0, np.nextafter(2.0, 0.0), 2.2, 2.2, 2.2])
+    fast = clean(xyz, eyelid_rule=False)
+    _assert_same(fast, clean_reference(xyz, eyelid_rule=False))
+    assert fast[1].jump[:, 0, 0].tolist() == [False, True, True, False, False, False]
