@@ -255,16 +255,18 @@ def _nows(entry: dict) -> list[str]:
     return [_squeeze(n) for n in (now if isinstance(now, list) else [now])]
 
 
+def _matches(entry: dict, mutant: Mutant, module: str) -> bool:
+    """Whether a reason of survivors.toml is about this mutant of ``module``."""
+    return (
+        entry["module"] == module
+        and entry["function"] == mutant.function
+        and _squeeze(entry["was"]) == mutant.was
+        and mutant.now in _nows(entry)
+    )
+
+
 def _reason(mutant: Mutant, module: str, reasons: list[dict]) -> str | None:
-    for entry in reasons:
-        if (
-            entry["module"] == module
-            and entry["function"] == mutant.function
-            and _squeeze(entry["was"]) == mutant.was
-            and mutant.now in _nows(entry)
-        ):
-            return entry["why"]
-    return None
+    return next((e["why"] for e in reasons if _matches(e, mutant, module)), None)
 
 
 def _section(module: str, survivors: list[tuple[Mutant, str | None]]) -> list[str]:
@@ -332,6 +334,16 @@ def main() -> int:
             failed.append((module, "its run did not finish"))
             continue
         survivors = [(m, _reason(m, module, reasons)) for m in mutants if m.status not in KILLED]
+        unused = [
+            e
+            for e in reasons
+            if e["module"] == module and not any(_matches(e, m, module) for m, _ in survivors)
+        ]
+        for entry in unused:
+            print(
+                f"!! {SURVIVORS.name}: no survivor of {module} is {entry['was']!r} in "
+                f"{entry['function']} changed as the entry says; delete the entry"
+            )
         killed = len(mutants) - len(survivors)
         equivalent = sum(_is_equivalent(why) for _, why in survivors)
         unexplained = sum(why is None for _, why in survivors)
