@@ -78,6 +78,26 @@ def toc_chapters() -> list[Path]:
     return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").exists()]
 
 
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+def without_widgets(nb: nbformat.NotebookNode) -> None:
+    """Keep only the text line of each live widget's stored output, and no widget state.
+
+    Before its kernel runs, JupyterLab draws a stored widget view from the stored
+    state as a frozen player that looks live and does nothing, or without the
+    state as "Error displaying widget: model not found". With the view left
+    out, it shows the widget's one line of text instead, which says what the
+    player needs (``retarget_lib.widgets``); so does the built page. nbval
+    leaves widget views out of its comparison, so the running chapter's view
+    is not missed.
+    """
+    nb.metadata.pop("widgets", None)
+    for cell in nb.cells:
+        for output in cell.get("outputs", []):
+            output.get("data", {}).pop(WIDGET_VIEW, None)
+
+
 def execute(path: Path, timeout: int = 1800) -> tuple[float, bool]:
     """Execute one notebook in place; the seconds it took and whether it trained anything."""
     nb = nbformat.read(path, as_version=4)
@@ -89,6 +109,7 @@ def execute(path: Path, timeout: int = 1800) -> tuple[float, bool]:
         kernel_name="python3",
         resources={"metadata": {"path": str(path.parent)}},
         record_timing=False,
+        store_widget_state=False,
     )
     client.execute()
     errors = [
@@ -101,6 +122,7 @@ def execute(path: Path, timeout: int = 1800) -> tuple[float, bool]:
         raise RuntimeError(f"{path}: error outputs in cells {errors}")
     trained = any(MISS in o.get("text", "") for c in nb.cells for o in c.get("outputs", []))
     nb.metadata.setdefault(META, {})["executed_on"] = machine()
+    without_widgets(nb)
     nbformat.write(nb, path)
     return time.perf_counter() - t0, trained
 

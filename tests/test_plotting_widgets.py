@@ -290,7 +290,8 @@ def test_live_player_slider_redraws_in_place():
 def test_live_player_front_view():
     _, xyz = talking_face(20)
     player = widgets.live_player(xyz[:, :53], view="front", fps=120, step=4)
-    assert player.play.step == 4 and player.play.interval == 40  # 33 ms floored to 40 ms
+    assert player.play.step >= 4  # at least the step asked for ...
+    assert player.play.interval == round(1000 * player.play.step / 120)  # ... on the real clock
     eyes = player.face.lines["eyes"]
     before = np.array(eyes.get_xdata())
     player.slider.value = 19
@@ -351,6 +352,9 @@ def test_live_image_player_renders_on_demand():
     player.slider.value = 3
     assert calls == [0, 3] and player.image.value != first and player.info.value == "frame 3"
     assert player.slider.max == 4
+    plain = widgets.LiveImagePlayer(render, 5, fps=60)
+    plain.slider.value = 3
+    assert plain.info.value == "frame 4 of 5   t = 0.050 s"
     with pytest.raises(ValueError, match="at least 1"):
         widgets.LiveImagePlayer(render, 0)
 
@@ -367,3 +371,48 @@ def test_plot_fold_costs_draws_one_line_per_fold_and_the_mean():
     with pytest.raises(ValueError, match="positions"):
         plot_fold_costs({"a": [1] * 5}, ax, x=[1, 2])
     plt.close(fig)
+
+
+def test_playback_keeps_to_the_capture_clock_by_skipping_frames():
+    # fast redraws: one frame a tick at the 40 ms floor would be slow motion, so 5 frames a tick
+    assert widgets.playback_timing(120, 0.001) == (5, 42)
+    assert widgets.playback_timing(30, 0.001) == (2, 67)  # 2 frames in 66.7 ms
+    assert widgets.playback_timing(10, 0.001) == (1, 100)  # every frame, at its own time
+    # slow redraws (80 ms): ticks of at least 100 ms, 12 frames of 120 fps each
+    assert widgets.playback_timing(120, 0.080) == (12, 100)
+    assert widgets.playback_timing(30, 0.080) == (3, 100)  # quarter speed: 1 in 3
+    assert widgets.playback_timing(120, 0.001, least_step=8) == (8, 67)
+    for rate in (7.5, 30.0, 60.0, 120.0):
+        for render in (0.0, 0.013, 0.05, 0.3):
+            step, interval = widgets.playback_timing(rate, render)
+            assert interval >= 40 and interval >= 1250 * render - 1000 / rate
+            assert abs(1000 * step / interval - rate) / rate < 0.02  # real time, to rounding
+    with pytest.raises(ValueError, match="positive number of frames a second, got 0"):
+        widgets.playback_timing(0, 0.01)
+
+
+def test_live_players_set_their_pace_from_the_speed_and_the_redraw_time():
+    _, xyz = talking_face(240)
+    player = widgets.live_player(xyz)
+    assert [value for _, value in player.speed.options] == [0.25, 0.5, 1.0]
+    assert player.speed.value == 1.0 and player.render_seconds > 0
+    rate = 1000 * player.play.step / player.play.interval
+    assert abs(rate - 120) / 120 < 0.02 and "1× real time" in player.pace.value
+    player.speed.value = 0.25
+    rate = 1000 * player.play.step / player.play.interval
+    assert abs(rate - 30) / 30 < 0.02 and "0.25× real time" in player.pace.value
+    player.render_seconds = 0.2  # as if redraws took 200 ms: 250 ms ticks of 7.5 frames
+    player.speed.value = 1.0
+    assert (player.play.step, player.play.interval) == (30, 250)
+    assert player.pace.value == "1× real time: 1 frame in 30, 4 pictures a second"
+
+
+def test_a_live_player_says_in_one_line_what_it_needs_before_its_kernel_runs():
+    _, xyz = talking_face(20)
+    for player in (
+        widgets.live_player(xyz),
+        widgets.LiveImagePlayer(lambda i: np.zeros((4, 4, 3), np.uint8), 2399),
+    ):
+        text = player._repr_mimebundle_()["text/plain"]
+        assert "run the cells above it" in text and "\n" not in text
+        assert text.endswith("to play it.") and len(text) <= 110  # not cut by ipywidgets

@@ -31,6 +31,25 @@ PNG bytes, the cell's output still changes: the book's tests treat these
 cells as unstable output anyway. The live player's widget ids are random too
 (nbval skips widget views when comparing).
 
+Before the kernel runs
+----------------------
+Chapters are stored without their widgets (``scripts/chapters.py`` keeps only
+the text of a live player's output, and no widget state), so a live player's
+stored output is one line, its ``repr``, which says that it needs the cells
+above it: JupyterLab shows it until they have run, and so does the built page.
+With the widget stored, JupyterLab would instead draw a frozen copy of the
+player that looks live and does nothing, or without its state "Error
+displaying widget: model not found".
+
+Playing in real time
+--------------------
+Playing moves the slider in the browser at the capture's own rate (times the
+chosen speed), and every slider change redraws in the kernel. A redraw takes
+tens of milliseconds, far longer than a frame of 120 fps, so each tick of the
+play button skips ahead as many frames as the redraw time needs
+(:func:`playback_timing`): the clock holds, and faster machines show more of
+the frames.
+
 Neither player draws through pyplot: each uses its own ``Figure``, so nothing
 is left open for the inline backend to print as a stray static image.
 """
@@ -41,7 +60,9 @@ import base64
 import hashlib
 import html
 import io
+import math
 import re
+import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, cast
 
@@ -195,22 +216,129 @@ def _offline_icons(page: str) -> str:
 # ------------------------------------------------------------------ live player
 
 
-class LivePlayer(widgets.VBox):
+SPEEDS = (0.25, 0.5, 1.0)
+"""The playback speeds the live players offer, as fractions of the capture's own rate."""
+
+
+def playback_timing(
+    rate: float, render_seconds: float, min_interval_ms: int = 40, least_step: int = 1
+) -> tuple[int, int]:
+    """``(frames per tick, ms per tick)`` that play ``rate`` frames a second on the real clock.
+
+    A tick lasts at least ``min_interval_ms`` and a quarter longer than one
+    redraw (``render_seconds``), so that the kernel keeps up; when that is
+    longer than one frame at ``rate``, each tick skips ahead several frames.
+    The tick is then set to the frames' own time, so that the clock holds.
+    """
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"playback rate must be a positive number of frames a second, got {rate}")
+    tick_ms = max(float(min_interval_ms), 1250.0 * max(render_seconds, 0.0))
+    step = max(least_step, math.ceil(rate * tick_ms / 1000.0 - 1e-9))
+    return step, max(1, round(1000.0 * step / rate))
+
+
+class _LiveControls(widgets.VBox):
+    """What both live players share: play, a frame slider and a speed, kept to the capture's clock.
+
+    Playing moves the slider (through a link in the browser); each slider
+    change redraws the frame in the kernel (``_draw``). After every redraw the
+    play button's step and tick are set again from how long redraws take
+    (:func:`playback_timing`), so that playing at speed 1x takes as long as
+    the capture did, skipping frames where redrawing every one would be slower.
+    """
+
+    def __init__(
+        self,
+        n_frames: int,
+        fps: float,
+        below: Sequence[widgets.Widget],
+        *,
+        least_step: int = 1,
+        min_interval_ms: int = 40,
+    ) -> None:
+        if not (math.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps must be a positive number of frames a second, got {fps}")
+        self.fps, self.least_step, self.min_interval_ms = float(fps), least_step, min_interval_ms
+        self.n_frames = n_frames
+        self.render_seconds = 0.0
+        """The redraw's duration, smoothed over the last few redraws."""
+        self.play = widgets.Play(
+            value=0, min=0, max=n_frames - 1, step=least_step, interval=min_interval_ms,
+            description="play",
+        )  # fmt: skip
+        self.slider = widgets.IntSlider(
+            value=0, min=0, max=n_frames - 1, step=1, description="frame",
+            continuous_update=True, layout=widgets.Layout(width="420px"),
+        )  # fmt: skip
+        self.speed = widgets.Dropdown(
+            options=[(f"{s:g}×", s) for s in SPEEDS], value=1.0, description="speed",
+            layout=widgets.Layout(width="150px"),
+        )  # fmt: skip
+        self.pace = widgets.Label()
+        self.link = widgets.jslink((self.play, "value"), (self.slider, "value"))
+        super().__init__([widgets.HBox([self.play, self.slider, self.speed, self.pace]), *below])
+        self.slider.observe(self._on_slider, names="value")
+        self.speed.observe(lambda _: self._retime(), names="value")
+
+    def __repr__(self) -> str:
+        """The line a notebook shows in place of the widget before its kernel runs."""
+        return (  # ipywidgets cuts the line at 110 characters
+            f"{type(self).__name__} of {self.n_frames} frames: run the cells above it "
+            "(Run All) in a running kernel to play it."
+        )
+
+    def _on_slider(self, change: dict) -> None:
+        self.show_frame(int(change["new"]))
+
+    def _draw(self, frame: int) -> None:
+        raise NotImplementedError
+
+    def show_frame(self, frame: int) -> None:
+        """Draw ``frame`` and time the redraw for the playback pace."""
+        start = _time.perf_counter()
+        self._draw(frame)
+        took = _time.perf_counter() - start
+        self.render_seconds = (
+            took if not self.render_seconds else 0.7 * self.render_seconds + 0.3 * took
+        )
+        self._retime()
+
+    def _retime(self) -> None:
+        """Set the play button's step and tick for the chosen speed and the redraw time."""
+        rate = self.fps * self.speed.value
+        step, interval = playback_timing(
+            rate, self.render_seconds, self.min_interval_ms, self.least_step
+        )
+        if self.play.step != step:
+            self.play.step = step
+        if self.play.interval != interval:
+            self.play.interval = interval
+        frames = "every frame" if step == 1 else f"1 frame in {step}"
+        self.pace.value = (
+            f"{self.speed.value:g}× real time: {frames}, {1000 / interval:.0f} pictures a second"
+        )
+
+
+class LivePlayer(_LiveControls):
     """A widget that plays and scrubs through the frames of ``xyz`` (T, M, 3) in a kernel.
 
     ``values`` maps names to per-frame arrays (T,) shown beside the face
     (blendshape weights, cleaning flags). ``time`` defaults to frame / ``fps``.
-    The Play button advances ``step`` frames per tick, at real time or at most
-    one tick per ``min_interval_ms`` (default 40 ms), whichever is slower.
+    The Play button keeps to the capture's clock at the chosen speed (0.25x,
+    0.5x or 1x of ``fps``), advancing at least ``step`` frames per tick and
+    ticking at most every ``min_interval_ms`` (default 40 ms); when redrawing
+    is slower than that, it skips frames (:func:`playback_timing`).
     ``view`` is ``"3d"``, ``"front"`` or ``"side"``. Building it needs no
     frontend; the slider redraws only while a kernel runs.
 
     Parts: ``play`` (``ipywidgets.Play``, jslinked to ``slider``), ``slider``
-    (``IntSlider`` over frames), ``image`` (``ipywidgets.Image`` holding the
-    rendered face), ``info`` (``ipywidgets.HTML`` with frame, time and values),
-    ``figure`` and ``face`` (the matplotlib ``Figure`` and its ``FaceArtists``).
-    A slider change moves the existing artists and re-renders the PNG; there
-    is no re-plotting and no Output widget, so it also builds headlessly.
+    (``IntSlider`` over frames), ``speed`` (a ``Dropdown``), ``pace`` (a
+    ``Label`` saying which frames playing shows), ``image``
+    (``ipywidgets.Image`` holding the rendered face), ``info``
+    (``ipywidgets.HTML`` with frame, time and values), ``figure`` and ``face``
+    (the matplotlib ``Figure`` and its ``FaceArtists``). A slider change moves
+    the existing artists and re-renders the PNG; there is no re-plotting and
+    no Output widget, so it also builds headlessly.
     """
 
     def __init__(
@@ -230,7 +358,6 @@ class LivePlayer(widgets.VBox):
     ) -> None:
         xyz, names, series, time_arr = _prepare(xyz, names, values, time, fps)
         self.xyz, self.time, self.values, self.title = xyz, time_arr, series, title
-        n_frames = xyz.shape[0]
 
         # No layout engine (it would lay the figure out again on every redraw).
         self.figure = Figure(figsize=figsize, dpi=dpi)
@@ -242,32 +369,15 @@ class LivePlayer(widgets.VBox):
         self.face = FaceArtists(ax, names, view, markersize=3.5, legend=False)
         self.face.set_limits(xyz)
 
-        interval = max(round(1000 * step / fps), min_interval_ms)
-        self.play = widgets.Play(
-            value=0, min=0, max=n_frames - 1, step=step, interval=interval, description="play"
-        )
-        self.slider = widgets.IntSlider(
-            value=0,
-            min=0,
-            max=n_frames - 1,
-            step=1,
-            description="frame",
-            continuous_update=True,
-            layout=widgets.Layout(width="420px"),
-        )
-        self.link = widgets.jslink((self.play, "value"), (self.slider, "value"))
         self.image = widgets.Image(format="png")
         self.info = widgets.HTML()
         super().__init__(
-            [widgets.HBox([self.play, self.slider]), widgets.HBox([self.image, self.info])]
-        )
-        self.slider.observe(self._on_slider, names="value")
+            xyz.shape[0], fps, [widgets.HBox([self.image, self.info])],
+            least_step=step, min_interval_ms=min_interval_ms,
+        )  # fmt: skip
         self.show_frame(0)
 
-    def _on_slider(self, change: dict) -> None:
-        self.show_frame(int(change["new"]))
-
-    def show_frame(self, frame: int) -> None:
+    def _draw(self, frame: int) -> None:
         """Move the face to ``frame``, re-render it and refresh the text."""
         missing = self.face.set_frame(self.xyz[frame])
         buffer = io.BytesIO()
@@ -469,12 +579,13 @@ def image_player(
     return _animation_page(fig, draw, len(chosen), fps_display, default_mode, colours)
 
 
-class LiveImagePlayer(widgets.VBox):
-    """A play button and slider that show ``render(frame)`` for each frame, in a kernel.
+class LiveImagePlayer(_LiveControls):
+    """A play button, slider and speed that show ``render(frame)`` for each frame, in a kernel.
 
-    ``render`` returns an ``(h, w, 3)`` uint8 image; ``caption`` (optional)
-    returns the text shown under it. Rendering happens on demand, so long
-    sequences cost nothing until they are watched.
+    ``render`` returns an ``(h, w, 3)`` uint8 image; ``caption`` returns the
+    text shown under it (by default the frame and its time at ``fps``).
+    Rendering happens on demand, so long sequences cost nothing until they are
+    watched; playing keeps to the capture's clock as :class:`LivePlayer` does.
     """
 
     def __init__(
@@ -483,31 +594,32 @@ class LiveImagePlayer(widgets.VBox):
         n_frames: int,
         *,
         caption: Callable[[int], str] | None = None,
+        fps: float = IEMOCAP_FPS,
         step: int = 1,
         min_interval_ms: int = 40,
     ) -> None:
         if n_frames < 1:
             raise ValueError(f"LiveImagePlayer: n_frames must be at least 1, got {n_frames}")
         self.render, self.caption = render, caption
-        self.play = widgets.Play(
-            value=0, min=0, max=n_frames - 1, step=step, interval=min_interval_ms
-        )
-        self.slider = widgets.IntSlider(
-            value=0, min=0, max=n_frames - 1, step=step, description="frame"
-        )
-        self.link = widgets.jslink((self.play, "value"), (self.slider, "value"))
         self.image = widgets.Image(format="png")
         self.info = widgets.HTML()
-        self.slider.observe(lambda change: self.show_frame(change["new"]), names="value")
-        super().__init__([widgets.HBox([self.play, self.slider]), self.image, self.info])
+        super().__init__(
+            n_frames, fps, [self.image, self.info], least_step=step,
+            min_interval_ms=min_interval_ms,
+        )  # fmt: skip
         self.show_frame(0)
 
-    def show_frame(self, frame: int) -> None:
-        """Render ``frame`` and show it (and its caption)."""
+    def _draw(self, frame: int) -> None:
+        """Render ``frame`` and show it, with its frame, time and caption."""
         buffer = io.BytesIO()
         Image.fromarray(np.asarray(self.render(frame), dtype=np.uint8)).save(buffer, format="png")
         self.image.value = buffer.getvalue()
-        self.info.value = html.escape(self.caption(frame)) if self.caption else ""
+        text = (
+            self.caption(frame)
+            if self.caption
+            else _frame_caption(frame, self.n_frames, frame / self.fps)
+        )
+        self.info.value = html.escape(text)
 
 
 def player(
