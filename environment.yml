@@ -50,6 +50,7 @@ dependencies:
       - ipykernel>=6.29
       - nbclient>=0.10
       - nbformat>=5.10
+      - jupyterlab>=4.2,<5
       # [project.optional-dependencies] test
       - pytest>=8.0
       - nbval>=0.11

@@ -19,7 +19,11 @@
 #  5. A C compiler for the LSTM kernel (Debian's gcc through apt when none is
 #     found; without one, training falls back to slower torch operations).
 #  6. Smoke tests: one frame rendered offscreen (saying which platform did it),
-#     and which LSTM kernel runs ("c" compiled, or "torch").
+#     and which LSTM kernel runs ("c" compiled, or "torch"). Then the stored
+#     chapters are trusted (jupyter trust), so that JupyterLab runs their static
+#     players' scripts as soon as a chapter opens, before anything runs. Trust
+#     is kept per user and per notebook content, so it is given at every run
+#     (a re-executed chapter is new content).
 #  7. With --browser (scripts/test.sh passes it): Debian's chromium, which the
 #     browser test drives through Playwright, installed through apt when missing;
 #     and, where npm is found, the Khronos glTF validator (into .venv/node) that
@@ -122,6 +126,7 @@ fi
 # --- 6. Smoke tests: the renderer, and which LSTM kernel runs ------------------
 "$VENV/bin/python" -m retarget_lib.render --check >&2
 "$VENV/bin/python" -c 'from retarget_lib.rnn import kernel; print(f"[setup] LSTM steps: {kernel.name()}")' >&2
+"$VENV/bin/jupyter" trust "$ROOT"/book/*.ipynb >/dev/null
 
 # --- 7. Chromium for the browser test, and the Khronos glTF validator ------------
 if [ "$BROWSER" -eq 1 ] && [ -z "${RETARGET_CHROMIUM:-}" ] && ! command -v chromium >/dev/null 2>&1; then
