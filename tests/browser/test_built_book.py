@@ -12,8 +12,6 @@ machine: the pages must work without them.
 from __future__ import annotations
 
 import functools
-import os
-import shutil
 import sys
 import threading
 import urllib.error
@@ -27,7 +25,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 HTML = ROOT / "_build" / "html"
-SHOTS = ROOT / "_build" / "screenshots"
 sys.path.insert(0, str(ROOT / "scripts"))
 from chapters import toc_chapters  # noqa: E402
 
@@ -39,16 +36,6 @@ KNOWN_UPSTREAM_ERRORS = ("Identifier 'THEBE_JS_URL' has already been declared",)
 Jupyter Book 1.x) writes its inline ``const THEBE_JS_URL`` script twice into
 every page; the second copy fails, the first has already set the value, and
 live code (thebe) is not switched on in this book, so nothing depends on it."""
-
-
-def _chromium() -> str:
-    path = os.environ.get("RETARGET_CHROMIUM") or shutil.which("chromium")
-    if not path:
-        pytest.fail(
-            "Debian's Chromium is needed for the browser test (apt-get install chromium); "
-            "scripts/setup.sh installs it, or set RETARGET_CHROMIUM to a Chromium binary"
-        )
-    return path
 
 
 class _Quiet(SimpleHTTPRequestHandler):
@@ -65,16 +52,6 @@ def site() -> Iterator[str]:
     thread.start()
     yield f"http://127.0.0.1:{server.server_address[1]}/"
     server.shutdown()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        chromium = p.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
-        yield chromium
-        chromium.close()
 
 
 def _open(browser, site: str, path: str):
@@ -123,7 +100,7 @@ def _status(url: str) -> int:
 
 
 @pytest.mark.parametrize("path", PAGES)
-def test_chapter_loads_without_errors_broken_images_or_links(browser, site, path):
+def test_chapter_loads_without_errors_broken_images_or_links(browser, site, path, shots):
     page, errors, missing = _open(browser, site, path)
     try:
         broken = page.evaluate(
@@ -132,8 +109,7 @@ def test_chapter_loads_without_errors_broken_images_or_links(browser, site, path
         )
         links = page.evaluate("Array.from(document.querySelectorAll('a[href]')).map(a => a.href)")
         ids = set(page.evaluate("Array.from(document.querySelectorAll('[id]')).map(e => e.id)"))
-        SHOTS.mkdir(parents=True, exist_ok=True)
-        page.screenshot(path=str(SHOTS / (path.replace("/", "_").removesuffix(".html") + ".png")))
+        page.screenshot(path=str(shots / (path.replace("/", "_").removesuffix(".html") + ".png")))
     finally:
         page.close()
     here = site + path
@@ -151,7 +127,7 @@ def test_chapter_loads_without_errors_broken_images_or_links(browser, site, path
     assert not bad_links, f"{path}: broken internal links: {bad_links}"
 
 
-def test_a_static_player_shows_another_frame(browser, site):
+def test_a_static_player_shows_another_frame(browser, site, shots):
     page, errors, _ = _open(browser, site, "book/data.html")
     try:
         slider = page.locator("input[id^='_anim_slider']").first
@@ -159,13 +135,13 @@ def test_a_static_player_shows_another_frame(browser, site):
         player_id = slider.get_attribute("id").removeprefix("_anim_slider")
         image = page.locator(f"#_anim_img{player_id}")
         before = image.get_attribute("src")
-        page.screenshot(path=str(SHOTS / "player_before.png"))
+        page.screenshot(path=str(shots / "player_before.png"))
         last = int(slider.get_attribute("max"))
         slider.evaluate(
             "(s, v) => { s.value = v; s.dispatchEvent(new Event('input')); }", last // 2
         )
         after = image.get_attribute("src")
-        page.screenshot(path=str(SHOTS / "player_after.png"))
+        page.screenshot(path=str(shots / "player_after.png"))
         frame = int(slider.input_value())
     finally:
         page.close()
@@ -174,14 +150,14 @@ def test_a_static_player_shows_another_frame(browser, site):
     assert before and after and before != after, "the player's picture did not change"
 
 
-def test_search_finds_the_chapters(browser, site):
+def test_search_finds_the_chapters(browser, site, shots):
     page, errors, _ = _open(browser, site, "search.html?q=blendshape")
     try:
         page.wait_for_selector("#search-results li a", timeout=20_000)
         found = page.evaluate(
             "Array.from(document.querySelectorAll('#search-results li a')).map(a => a.href)"
         )
-        page.screenshot(path=str(SHOTS / "search.png"))
+        page.screenshot(path=str(shots / "search.png"))
     finally:
         page.close()
     assert not errors, errors
