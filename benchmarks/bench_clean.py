@@ -13,6 +13,8 @@ number of frames).
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from retarget_lib import synth
@@ -39,6 +41,7 @@ def jump_runs(jump: np.ndarray) -> int:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.split("\n\n")[0]).parse_args()
     xyz = realistic_mocap()
     _, report = clean(xyz)
     steps = np.abs(np.diff(xyz, axis=0))

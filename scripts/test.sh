@@ -10,9 +10,15 @@
 #   4. the retrain check: the cheapest record of each chapter retrained from scratch
 #      and compared with the store (scripts/retrain.py --sample)
 #   5. the book build, warnings as errors
-#   6. the built book in Chromium (tests/browser: every page, links, images, a player)
+#   6. Chromium (tests/browser): the built book (every page, links, images, a player), and
+#      the chapters with live players run in JupyterLab (bash scripts/lab.sh)
 # Each stage prints its wall time; any failure stops the run with its exit code.
 set -euo pipefail
+if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then
+    echo "usage: bash scripts/test.sh   (no arguments)"
+    sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed -e '$d' -e 's/^# \{0,1\}//'
+    exit 0
+fi
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${RETARGET_VENV:-$ROOT/.venv}
 cd "$ROOT"
