@@ -416,3 +416,35 @@ def test_a_live_player_says_in_one_line_what_it_needs_before_its_kernel_runs():
         text = player._repr_mimebundle_()["text/plain"]
         assert "run the cells above it" in text and "\n" not in text
         assert text.endswith("to play it.") and len(text) <= 110  # not cut by ipywidgets
+
+
+def test_chapters_are_stored_with_each_live_players_line_and_no_widget():
+    """scripts/chapters.py stores a live player's text line only; every stored chapter does."""
+    import json
+    import sys
+    from pathlib import Path
+
+    import nbformat
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "scripts"))
+    from chapters import WIDGET_VIEW, toc_chapters, without_widgets
+
+    _, xyz = talking_face(20)
+    bundle = widgets.live_player(xyz)._repr_mimebundle_()
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(outputs=[nbformat.v4.new_output("display_data", bundle)])]
+    nb.metadata["widgets"] = {"application/vnd.jupyter.widget-state+json": {"state": {}}}
+    without_widgets(nb)
+    assert "widgets" not in nb.metadata
+    assert dict(nb.cells[0].outputs[0].data) == {"text/plain": bundle["text/plain"]}
+    for path in toc_chapters():
+        stored = json.loads(path.read_text(encoding="utf-8"))
+        assert "widgets" not in stored["metadata"], path.name
+        views = [
+            o
+            for c in stored["cells"]
+            for o in c.get("outputs", [])
+            if WIDGET_VIEW in o.get("data", {})
+        ]
+        assert not views, f"{path.name}: a widget view is stored; run bash scripts/execute.sh on it"
