@@ -5,10 +5,12 @@ synthetic actor, ``synth.simulate`` with a fixed seed and the default sensor
 faults: about 14 minutes of dialog at 120 frames a second, with measurement
 noise, speech and blinks that break the 0.5 mm rule in a few percent of all
 steps (hundreds of thousands of jump-rule runs), NaN gaps, spikes, swaps and
-eyelids below their cheeks. ``clean_reference``, the per-value specification,
-is the named baseline; it is timed on 3 000 frames from the middle of the
-recording and extrapolated linearly to 100 000 (its cost is linear in the
-number of frames).
+eyelids below their cheeks. The baseline is ``clean_reference``, the
+per-value specification of the three rules that a user without ``clean``
+would write: it runs on the same 100 000 frames (in seconds, so nothing is
+extrapolated), the two results are compared value for value before any time
+is reported, and both are warmed up once and timed ``--repeats`` times in
+turn, best against best.
 """
 
 from __future__ import annotations
@@ -19,10 +21,9 @@ import numpy as np
 
 from retarget_lib import synth
 from retarget_lib.clean import clean, clean_reference
-from retarget_lib.report import best_time
+from retarget_lib.report import timed_in_turn
 
 FRAMES = 100_000
-REFERENCE_FRAMES = 3_000
 TARGET_S = 1.0
 SEED = 0
 
@@ -41,9 +42,19 @@ def jump_runs(jump: np.ndarray) -> int:
 
 
 def main() -> None:
-    argparse.ArgumentParser(description=__doc__.split("\n\n")[0]).parse_args()
-    xyz = realistic_mocap()
-    _, report = clean(xyz)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--frames", type=int, default=FRAMES)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    xyz = realistic_mocap(args.frames)
+    out, report = clean(xyz)
+    ref, ref_report = clean_reference(xyz)
+    same = np.array_equal(out, ref) and all(
+        np.array_equal(getattr(report, mask), getattr(ref_report, mask))
+        for mask in ("missing", "eyelid", "jump")
+    )
+    if not same:
+        raise SystemExit("clean and clean_reference disagree: no time is reported")
     steps = np.abs(np.diff(xyz, axis=0))
     big = float(np.mean(steps[~np.isnan(steps)] >= report.max_step))
     print(
@@ -55,20 +66,18 @@ def main() -> None:
         f"jump rule: {jump_runs(report.jump)} runs of rejected values "
         f"({int(report.jump.sum())} coordinate values); marker-frames replaced: {changed}"
     )
-    fast = best_time(lambda: clean(xyz), 5, warm_up=False)
-    verdict = "ok" if fast <= TARGET_S else "TOO SLOW"
-    print(f"clean {len(xyz)} frames: {fast:.3f} s (target <= {TARGET_S:g} s, best of 5): {verdict}")
-    middle = (len(xyz) - REFERENCE_FRAMES) // 2
-    part = xyz[middle : middle + REFERENCE_FRAMES]
-    reference = (
-        best_time(lambda: clean_reference(part), 1, warm_up=False) * len(xyz) / REFERENCE_FRAMES
+    print("clean and clean_reference agree on every value and every rule's mask")
+    best = timed_in_turn(
+        {"clean": lambda: clean(xyz), "clean_reference": lambda: clean_reference(xyz)},
+        args.repeats,
     )
-    fast_part = best_time(lambda: clean(part), 5, warm_up=False)
+    verdict = "ok" if best["clean"] <= TARGET_S else "TOO SLOW"
     print(
-        f"clean_reference (timed on {REFERENCE_FRAMES} frames, extrapolated to {len(xyz)}): "
-        f"{reference:.0f} s; speed-up {reference / fast:.0f}x "
-        f"(clean on the same {REFERENCE_FRAMES} frames: {fast_part * 1e3:.1f} ms)"
+        f"clean: {best['clean']:.3f} s (target <= {TARGET_S:g} s; best of {args.repeats}, "
+        f"in turn): {verdict}"
     )
+    print(f"clean_reference, same frames: {best['clean_reference']:.2f} s")
+    print(f"speed-up over clean_reference: {best['clean_reference'] / best['clean']:.0f}x")
 
 
 if __name__ == "__main__":
