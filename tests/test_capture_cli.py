@@ -59,16 +59,19 @@ def _csv(path: Path, mocap: Mocap, names=MARKERS, scale: float = 1.0) -> Path:
     return path
 
 
-def _trc(path: Path, mocap: Mocap) -> Path:
+def _trc(path: Path, mocap: Mocap, names=MARKERS, units: str = "mm") -> Path:
+    """A TRC file of ``mocap`` under ``names``, in ``units`` (its millimetres converted)."""
+    scale, decimals = {"mm": (1.0, 4), "cm": (0.1, 5), "m": (0.001, 7)}[units]
     lines = [
         "PathFileType\t4\t(X/Y/Z)\ttake.trc",
         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits",
-        f"{mocap.fps:g}\t{mocap.fps:g}\t{len(mocap)}\t{len(MARKERS)}\tmm",
-        "Frame#\tTime\t" + "\t\t\t".join(MARKERS),
-        "\t\t" + "\t".join(f"{a}{k + 1}" for k in range(len(MARKERS)) for a in "XYZ"),
+        f"{mocap.fps:g}\t{mocap.fps:g}\t{len(mocap)}\t{len(names)}\t{units}",
+        "Frame#\tTime\t" + "\t\t\t".join(names),
+        "\t\t" + "\t".join(f"{a}{k + 1}" for k in range(len(names)) for a in "XYZ"),
     ]
     for i in range(len(mocap)):
-        vals = "\t".join("" if np.isnan(v) else f"{v:.4f}" for v in mocap.xyz[i].ravel())
+        xyz = mocap.xyz[i].ravel() * scale
+        vals = "\t".join("" if np.isnan(v) else f"{v:.{decimals}f}" for v in xyz)
         lines.append(f"{i + 1}\t{mocap.time[i]:.6f}\t{vals}")
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from test_capture_cli import _trc  # the TRC writer of the capture tests
 
 from retarget_lib import synth
 from retarget_lib.export import write_c3d
@@ -86,17 +87,7 @@ def takes(tmp_path_factory) -> Path:
     mocap, _, _ = synth.simulate(3.0, seed=5)
     write_c3d(folder / "take.c3d", mocap)
     theirs = [f"sub_{name.lower()}" for name in MARKERS]
-    lines = [
-        "PathFileType\t4\t(X/Y/Z)\ttake.trc",
-        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits",
-        f"{mocap.fps:g}\t{mocap.fps:g}\t{len(mocap)}\t{len(theirs)}\tcm",
-        "Frame#\tTime\t" + "\t\t\t".join(theirs),
-        "\t\t" + "\t".join(f"{a}{k + 1}" for k in range(len(theirs)) for a in "XYZ"),
-    ]
-    for i in range(len(mocap)):
-        values = "\t".join("" if v != v else f"{v / 10:.5f}" for v in mocap.xyz[i].ravel())
-        lines.append(f"{i + 1}\t{mocap.time[i]:.6f}\t{values}")
-    (folder / "take.trc").write_text("\n".join(lines) + "\n")
+    _trc(folder / "take.trc", mocap, names=theirs, units="cm")
     mapping = "\n".join(f'{t} = "{n}"' for t, n in zip(theirs, MARKERS, strict=True))
     (folder / "names.toml").write_text("[markers]\n" + mapping + "\n")
     return folder
