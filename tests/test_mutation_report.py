@@ -56,7 +56,7 @@ def test_every_reason_in_the_repository_is_complete_and_names_a_core_module(muta
     reasons = mutation._reasons()  # exits naming the entry that lacks a field
     assert reasons
     assert {r["module"] for r in reasons} <= set(mutation.TESTS)
-    kinds = ("Equivalent", "Harmless", "Not judged by mutmut")
+    kinds = ("Equivalent", "Harmless", "Not judged by mutmut", "Not judged on a CPU-only machine")
     assert all(r["why"].startswith(kinds) for r in reasons)
     for tests in mutation.TESTS.values():
         assert all((ROOT / "tests" / t).is_file() for t in tests)
