@@ -5,11 +5,14 @@ Jupyter data, runtime and workspace folders, so that nothing of the user's is
 read or written). Each chapter whose code shows a live player is opened:
 before anything runs, its static players must already play (the set-up
 trusted the chapter) and each live player must say, in the line that stands in
-for it, that it needs the cells above it. Then the whole chapter runs (Run →
-Run All Cells), and the first live player must draw, change its picture when
-its slider moves, and advance on the real clock when its play button is
-pressed. Any JavaScript error, error output or "Error displaying widget" fails
-the test. Screenshots go to ``_build/screenshots/lab-<chapter>-*.png``.
+for it, that it needs the cells above it. Then the chapter runs, and its first
+live player must draw, change its picture when its slider moves, and advance
+on the real clock when its play button is pressed. Any JavaScript error, error
+output or "Error displaying widget" fails the test. Screenshots go to ``_build/screenshots/lab-<chapter>-*.png``.
+
+A chapter runs up to its first live player (Run All Above Selected Cell, then
+that cell): the cells below cannot change the player, and nbval runs every
+cell of every chapter anyway. Two chapters run at a time, one kernel each.
 """
 
 from __future__ import annotations
@@ -167,9 +170,13 @@ class _Chapter:
             self.problems.append("no live player says, before the kernel runs, what it needs")
         page.screenshot(path=str(self.shots / f"lab-{self.name}-opened.png"))
 
-    def run_all(self) -> None:
-        self.page.get_by_role("menuitem", name="Run", exact=True).click()
-        self.page.get_by_text("Run All Cells", exact=True).click()
+    def run_to_the_player(self) -> None:
+        """Run every cell above the first live player's, then that cell."""
+        cell = self.page.locator(".jp-CodeCell").filter(has_text=LIVE).first
+        cell.locator(".jp-InputPrompt").click()  # selects the cell, in command mode
+        for item in ("Run All Above Selected Cell", "Run Selected Cell"):
+            self.page.get_by_role("menuitem", name="Run", exact=True).click()
+            self.page.get_by_text(item, exact=True).click()
         self.started = time.monotonic()
 
     def finished(self) -> bool:
@@ -255,7 +262,7 @@ def played(browser, lab, shots) -> dict[str, list[str]]:
                 running.append(chapter)
                 try:
                     chapter.check_opened()
-                    chapter.run_all()
+                    chapter.run_to_the_player()
                 except Exception as error:  # recorded, and the other chapters go on
                     end(chapter, error)
             for chapter in list(running):
