@@ -8,7 +8,9 @@ trusted the chapter) and each live player must say, in the line that stands in
 for it, that it needs the cells above it. Then the chapter runs, and its first
 live player must draw, change its picture when its slider moves, and advance
 on the real clock when its play button is pressed. Any JavaScript error, error
-output or "Error displaying widget" fails the test. Screenshots go to ``_build/screenshots/lab-<chapter>-*.png``.
+output or "Error displaying widget" fails the test. Screenshots go to ``_build/screenshots/lab-<chapter>-*.png``. The
+test command runs two of the eight such chapters (:data:`QUICK`);
+``RETARGET_LAB_CHAPTERS=all`` runs all of them.
 
 A chapter runs up to its first live player (Run All Above Selected Cell, then
 that cell): the cells below cannot change the player, and nbval runs every
@@ -52,7 +54,14 @@ def _live_chapters() -> list[str]:
     return found
 
 
-CHAPTERS = _live_chapters()
+ALL_CHAPTERS = _live_chapters()
+QUICK = ("preprocessing", "rnn_best")
+"""The chapters the test command runs: the quickest with a ``LivePlayer`` (24 s) and the quickest
+with a ``LiveImagePlayer`` (16 s). All eight take five minutes of the CI machine, more than this
+test's budget of three; ``RETARGET_LAB_CHAPTERS=all`` runs every one (a space-separated list of
+names runs those)."""
+_CHOSEN = os.environ.get("RETARGET_LAB_CHAPTERS", " ".join(QUICK))
+CHAPTERS = ALL_CHAPTERS if _CHOSEN == "all" else [c for c in ALL_CHAPTERS if c in _CHOSEN.split()]
 RUN_SECONDS = 240
 """The longest a chapter may take to run in JupyterLab (the slowest takes about 80 s here)."""
 
@@ -282,3 +291,7 @@ def played(browser, lab, shots) -> dict[str, list[str]]:
 @pytest.mark.parametrize("chapter", CHAPTERS)
 def test_a_live_player_plays_in_jupyterlab(played, chapter):
     assert played[chapter] == [], f"{chapter}: {played[chapter]}"
+
+
+def test_the_quick_chapters_are_chapters_with_live_players():
+    assert set(QUICK) <= set(ALL_CHAPTERS), (QUICK, ALL_CHAPTERS)
