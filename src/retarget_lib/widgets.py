@@ -610,7 +610,7 @@ class LiveImagePlayer(_LiveControls):
         self.show_frame(0)
 
     def _draw(self, frame: int) -> None:
-        """Render ``frame`` and show it, with its frame, time and caption."""
+        """Render ``frame`` and show it, with its caption (or its frame and time)."""
         buffer = io.BytesIO()
         Image.fromarray(np.asarray(self.render(frame), dtype=np.uint8)).save(buffer, format="png")
         self.image.value = buffer.getvalue()
