@@ -250,7 +250,7 @@ def test_static_player_ids_are_deterministic(monkeypatch):
 
 
 def test_static_player_size_for_80_frames_with_weights():
-    """80 frames of 55 markers plus the 14 blendshape bars stay under 1 MB (measured 0.65 MB)."""
+    """80 frames of 55 markers plus the 14 blendshape bars stay under 1 MB (measured 0.59 MB)."""
     time, xyz = talking_face(960)
     weights = {b: np.linspace(0, 1, 960) ** (k + 1) for k, b in enumerate(BLENDSHAPES)}
     page = widgets.static_player(xyz, values=weights, time=time).data

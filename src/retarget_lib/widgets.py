@@ -62,14 +62,16 @@ import html
 import io
 import math
 import re
+import tempfile
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
 import ipywidgets as widgets
 import numpy as np
 from IPython.display import HTML, display
-from matplotlib.animation import FuncAnimation
+from matplotlib.animation import FuncAnimation, HTMLWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
@@ -169,8 +171,13 @@ def _shrink_frames(page: str, colours: int) -> str:
     """Re-encode the embedded PNG frames with a palette of ``colours`` colours (no dithering).
 
     The frames are flat colours on white plus anti-aliased edges, so a small
-    palette looks the same and is about a quarter of the size. ``colours=0``
-    keeps matplotlib's RGBA frames.
+    palette looks the same and is about a quarter of the size. The palette is
+    PIL's fast octree and the PNG is not optimised (median cut and
+    ``optimize=True`` make the files about 4 % smaller at several times the
+    cost). With those, and matplotlib's usual first encoding, a 48-frame
+    :func:`image_player` of Figure 1 took 7.5 s, and now 4.1 s on a 2-core
+    AMD EPYC (``benchmarks/bench_player.py``). ``colours=0`` keeps
+    matplotlib's RGBA frames.
     """
     if colours <= 0:
         return page
@@ -178,9 +185,9 @@ def _shrink_frames(page: str, colours: int) -> str:
     def recode(match: re.Match[str]) -> str:
         data = base64.b64decode(match.group(2).replace("\\\n", ""))
         image = Image.open(io.BytesIO(data)).convert("RGB")
-        small = image.quantize(colours, dither=Image.Dither.NONE)
+        small = image.quantize(colours, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
         buffer = io.BytesIO()
-        small.save(buffer, format="png", optimize=True)
+        small.save(buffer, format="png")
         return match.group(1) + base64.b64encode(buffer.getvalue()).decode("ascii") + match.group(3)
 
     return _FRAME.sub(recode, page)
@@ -426,8 +433,14 @@ def _animation_page(
     animation = FuncAnimation(
         fig, draw, frames=n_frames, interval=1000 / fps_display, blit=False, repeat=False
     )
-    # matplotlib's stub says int, but any frame rate works (it sets the interval).
-    page = animation.to_jshtml(fps=fps_display, default_mode=default_mode)  # type: ignore[arg-type]
+    # Animation.to_jshtml, but with a cheap first encoding of frames that are re-encoded anyway
+    quick = {"pil_kwargs": {"compress_level": 1}} if colours > 0 else {}
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder, "player.html")
+        # matplotlib's stub says int, but any frame rate works (it sets the interval).
+        writer = HTMLWriter(fps=fps_display, embed_frames=True, default_mode=default_mode)  # type: ignore[arg-type]
+        animation.save(str(path), writer=writer, savefig_kwargs=quick)
+        page = path.read_text()
     del animation
     fig.clear()
     return HTML(_stable_ids(_offline_icons(_shrink_frames(page, colours))))
@@ -461,8 +474,8 @@ def static_player(
     frames are stored with (0: matplotlib's own RGBA PNGs, about 3x larger).
 
     Size at the defaults (measured, matplotlib 3.11.2): 80 frames of 55 markers
-    with the 14 blendshape weights take 0.65 to 0.75 MB, without values about
-    0.19 MB (matplotlib's own RGBA frames would be about 2.2 MB).
+    with the 14 blendshape weights take about 0.6 MB, without values about
+    0.18 MB (matplotlib's own RGBA frames would be about 2.2 MB).
     """
     xyz, names, series, time_arr = _prepare(xyz, names, values, time, fps)
     n_frames = xyz.shape[0]
