@@ -175,7 +175,7 @@ def _shrink_frames(page: str, colours: int) -> str:
     PIL's fast octree and the PNG is not optimised (median cut and
     ``optimize=True`` make the files about 4 % smaller at several times the
     cost). With those, and matplotlib's usual first encoding, a 48-frame
-    :func:`image_player` of Figure 1 took 7.5 s, and now 4.1 s on a 2-core
+    :func:`image_player` of Figure 1 took 5.5 s, and now 2.3 s on a 2-core
     AMD EPYC (``benchmarks/bench_player.py``). ``colours=0`` keeps
     matplotlib's RGBA frames.
     """
