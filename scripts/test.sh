@@ -62,15 +62,18 @@ nbval() {  # nbval REPORT CHAPTER...: under the environment words of the array n
 }
 read -r -a other < <("$VENV/bin/python" "$ROOT/scripts/other_machine.py")
 both_nbval() {
-    # The two groups run side by side (the RNN chapters on one thread), each
-    # into its own log, shown when both are done; the session and its corpus
-    # are built first, so that they do not build them twice.
+    # The two groups run side by side, each on one thread (torch, numpy's BLAS
+    # and OSMesa's rasteriser), so that on two cores they share the machine
+    # instead of fighting over it; each writes its own log, shown when both
+    # are done. The session and its corpus are built first, so that they do
+    # not build them twice.
     mkdir -p "$ROOT/_build"
     local plain_rc=0 rnn_rc=0 plain_pid rnn_pid
-    nbval_env=()
+    local one_thread=(OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 LP_NUM_THREADS=1)
+    nbval_env=("${one_thread[@]}")
     nbval nbval-junit.xml "${plain[@]}" > "$ROOT/_build/nbval.log" 2>&1 &
     plain_pid=$!
-    nbval_env=("${other[@]}")
+    nbval_env=("${one_thread[@]}" "${other[@]}")
     nbval nbval-rnn-junit.xml "${rnn[@]}" > "$ROOT/_build/nbval-rnn.log" 2>&1 &
     rnn_pid=$!
     wait "$plain_pid" || plain_rc=$?

@@ -8,13 +8,14 @@ trusted the chapter) and each live player must say, in the line that stands in
 for it, that it needs the cells above it. Then the chapter runs, and its first
 live player must draw, change its picture when its slider moves, and advance
 on the real clock when its play button is pressed. Any JavaScript error, error
-output or "Error displaying widget" fails the test. Screenshots go to ``_build/screenshots/lab-<chapter>-*.png``. The
-test command runs two of the eight such chapters (:data:`QUICK`);
-``RETARGET_LAB_CHAPTERS=all`` runs all of them.
+output or "Error displaying widget" fails the test. Screenshots go to
+``_build/screenshots/lab-<chapter>-*.png``. ``RETARGET_LAB_CHAPTERS`` (chapter
+names, separated by spaces) runs only those.
 
 A chapter runs up to its first live player (Run All Above Selected Cell, then
 that cell): the cells below cannot change the player, and nbval runs every
-cell of every chapter anyway. Two chapters run at a time, one kernel each.
+cell of every chapter anyway. Two chapters run at a time, one kernel each, and
+each kernel computes on one thread (:data:`ONE_THREAD`).
 """
 
 from __future__ import annotations
@@ -55,13 +56,8 @@ def _live_chapters() -> list[str]:
 
 
 ALL_CHAPTERS = _live_chapters()
-QUICK = ("preprocessing", "rnn_best")
-"""The chapters the test command runs: the quickest with a ``LivePlayer`` (24 s) and the quickest
-with a ``LiveImagePlayer`` (16 s). All eight take five minutes of the CI machine, more than this
-test's budget of three; ``RETARGET_LAB_CHAPTERS=all`` runs every one (a space-separated list of
-names runs those)."""
-_CHOSEN = os.environ.get("RETARGET_LAB_CHAPTERS", " ".join(QUICK))
-CHAPTERS = ALL_CHAPTERS if _CHOSEN == "all" else [c for c in ALL_CHAPTERS if c in _CHOSEN.split()]
+_CHOSEN = os.environ.get("RETARGET_LAB_CHAPTERS", "").split()
+CHAPTERS = [c for c in ALL_CHAPTERS if c in _CHOSEN] if _CHOSEN else ALL_CHAPTERS
 RUN_SECONDS = 240
 """The longest a chapter may take to run in JupyterLab (the slowest takes about 80 s here)."""
 
@@ -72,6 +68,13 @@ SETTINGS = {
 }
 """JupyterLab settings for the test: every cell in the page (by default JupyterLab leaves out
 those far from view, so their outputs could not be checked), and no question about news."""
+
+ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                "LP_NUM_THREADS")}  # fmt: skip
+"""torch, numpy's BLAS and OSMesa's rasteriser (llvmpipe) on one thread in each kernel: two
+kernels side by side on two cores then share them instead of fighting over them. On the 2-core
+CI machine (AMD EPYC) the eight chapters took 333 s on two threads; 235 s on one, together with
+the static players' cheaper encoding (``benchmarks/bench_player.py``)."""
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +88,7 @@ def lab(tmp_path_factory) -> Iterator[tuple[str, str]]:
         path.write_text(json.dumps(values))
     env = {
         **ENVIRONMENT,
+        **ONE_THREAD,
         "JUPYTER_DATA_DIR": str(home / "data"),
         "JUPYTER_RUNTIME_DIR": str(home / "runtime"),
         "JUPYTERLAB_WORKSPACES_DIR": str(home / "workspaces"),
@@ -293,5 +297,7 @@ def test_a_live_player_plays_in_jupyterlab(played, chapter):
     assert played[chapter] == [], f"{chapter}: {played[chapter]}"
 
 
-def test_the_quick_chapters_are_chapters_with_live_players():
-    assert set(QUICK) <= set(ALL_CHAPTERS), (QUICK, ALL_CHAPTERS)
+def test_every_chosen_chapter_has_a_live_player():
+    unknown = set(_CHOSEN) - set(ALL_CHAPTERS)
+    assert not unknown, f"RETARGET_LAB_CHAPTERS names chapters without a live player: {unknown}"
+    assert len(ALL_CHAPTERS) >= 8, ALL_CHAPTERS
