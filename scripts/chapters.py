@@ -7,6 +7,7 @@
     python scripts/chapters.py --elsewhere          # chapters stored from another kind of CPU
     python scripts/chapters.py --rnn                # the chapters that show RNN results
     python scripts/chapters.py --no-rnn             # the others
+    python scripts/chapters.py --one-thread         # the environment words of ONE_THREAD
 
 Execution runs each notebook top to bottom in a fresh kernel with the working
 folder set to the notebook's own, keeps the outputs, drops per-cell timing
@@ -98,6 +99,13 @@ def without_widgets(nb: nbformat.NotebookNode) -> None:
             output.get("data", {}).pop(WIDGET_VIEW, None)
 
 
+ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                "LP_NUM_THREADS")}  # fmt: skip
+"""torch, numpy's BLAS and OSMesa's rasteriser (llvmpipe) on one thread: how the tests run two
+chapters side by side (the nbval groups of scripts/test.sh, the kernels of tests/browser/test_lab.py),
+so that on two cores they share the machine instead of fighting over it."""
+
+
 def execute(path: Path, timeout: int = 1800) -> tuple[float, bool]:
     """Execute one notebook in place; the seconds it took and whether it trained anything."""
     nb = nbformat.read(path, as_version=4)
@@ -142,9 +150,15 @@ def main(argv: list[str] | None = None) -> int:
         "--record", action="store_true", help="write what the chapters train into results/"
     )
     parser.add_argument(
+        "--one-thread", action="store_true", help="print the environment words of ONE_THREAD"
+    )
+    parser.add_argument(
         "chapters", nargs="*", type=Path, help="notebooks (default: all of _toc.yml)"
     )
     args = parser.parse_args(argv)
+    if args.one_thread:
+        print(" ".join(f"{k}={v}" for k, v in ONE_THREAD.items()))
+        return 0
     chapters = [p.resolve() for p in args.chapters] or toc_chapters()
     if args.rnn or args.no_rnn:
         chapters = [p for p in chapters if shows_rnn_results(p) == args.rnn]

@@ -69,7 +69,8 @@ both_nbval() {
     # not build them twice.
     mkdir -p "$ROOT/_build"
     local plain_rc=0 rnn_rc=0 plain_pid rnn_pid
-    local one_thread=(OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 LP_NUM_THREADS=1)
+    local one_thread
+    read -r -a one_thread < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --one-thread)
     nbval_env=("${one_thread[@]}")
     nbval nbval-junit.xml "${plain[@]}" > "$ROOT/_build/nbval.log" 2>&1 &
     plain_pid=$!

@@ -103,20 +103,10 @@ def test_ci_runs_the_readme_test_command():
     assert "scripts/test.sh" in (ROOT / ".ci" / "run").read_text()
 
 
-def _chapters_script():
-    """``scripts/chapters.py`` as a module."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("chapters", ROOT / "scripts" / "chapters.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_chapters_stored_from_another_machine_are_named(tmp_path, capsys):
     import nbformat
 
-    chapters = _chapters_script()
+    chapters = _script("chapters")
     here, there = tmp_path / "here.ipynb", tmp_path / "there.ipynb"
     for path, machine in ((here, chapters.machine()), (there, "some other CPU, AVX512, 8 threads")):
         nb = nbformat.v4.new_notebook()
@@ -136,6 +126,14 @@ def test_chapters_stored_from_another_machine_are_named(tmp_path, capsys):
     ]
 
 
+def test_the_one_thread_words_are_what_test_sh_reads(capsys):
+    chapters = _script("chapters")
+    assert chapters.main(["--one-thread"]) == 0
+    words = capsys.readouterr().out.split()
+    assert dict(w.split("=") for w in words) == chapters.ONE_THREAD
+    assert set(chapters.ONE_THREAD) >= {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "LP_NUM_THREADS"}
+
+
 def _script(name: str):
     """``scripts/<name>.py`` as a module."""
     import importlib.util
@@ -149,7 +147,7 @@ def _script(name: str):
 def test_the_chapters_showing_rnn_results_are_found_by_their_calls(tmp_path):
     import nbformat
 
-    chapters = _chapters_script()
+    chapters = _script("chapters")
     shows, plain = tmp_path / "shows.ipynb", tmp_path / "plain.ipynb"
     for path, code in ((shows, "r = experiments.cross_validate(c)"), (plain, "x = 1")):
         nb = nbformat.v4.new_notebook()

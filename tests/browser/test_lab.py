@@ -15,7 +15,9 @@ names, separated by spaces) runs only those.
 A chapter runs up to its first live player (Run All Above Selected Cell, then
 that cell): the cells below cannot change the player, and nbval runs every
 cell of every chapter anyway. Two chapters run at a time, one kernel each, and
-each kernel computes on one thread (:data:`ONE_THREAD`).
+each kernel computes on one thread (``chapters.ONE_THREAD``). On the 2-core CI
+machine (AMD EPYC) the eight chapters took 333 s on two threads; 235 s on one,
+together with the static players' cheaper encoding (``benchmarks/bench_player.py``).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
-from chapters import toc_chapters  # noqa: E402
+from chapters import ONE_THREAD, toc_chapters  # noqa: E402
 
 ENVIRONMENT = dict(os.environ)
 """The environment as the test run started, before the unit tests' fixtures change it for each
@@ -68,13 +70,6 @@ SETTINGS = {
 }
 """JupyterLab settings for the test: every cell in the page (by default JupyterLab leaves out
 those far from view, so their outputs could not be checked), and no question about news."""
-
-ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                "LP_NUM_THREADS")}  # fmt: skip
-"""torch, numpy's BLAS and OSMesa's rasteriser (llvmpipe) on one thread in each kernel: two
-kernels side by side on two cores then share them instead of fighting over them. On the 2-core
-CI machine (AMD EPYC) the eight chapters took 333 s on two threads; 235 s on one, together with
-the static players' cheaper encoding (``benchmarks/bench_player.py``)."""
 
 
 @pytest.fixture(scope="module")
