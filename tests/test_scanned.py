@@ -60,6 +60,32 @@ def test_markers_sit_on_the_skin_at_their_places(actor):
     assert np.median(gap) < 4.0
 
 
+def test_closest_triangle_resolves_ties_the_same_way_everywhere():
+    # 12 and 7 tie on distance to within rounding; 7's centroid is nearer; 3 is farther
+    dist = np.array([0.5, 0.5 + 1e-13, 0.50001])
+    assert scan._closest_triangle(np.array([12, 7, 3]), dist, np.array([2.0, 1.0, 0.0])) == 7
+    # ... and when the centroids tie too, the lower number
+    assert scan._closest_triangle(np.array([12, 7, 3]), dist, np.array([1.0, 1.0, 0.0])) == 7
+    assert scan._closest_triangle(np.array([7, 12, 3]), dist, np.array([1.0, 1.0, 0.0])) == 7
+    assert scan._closest_triangle(np.array([12, 7, 3]), dist[::-1].copy(), np.zeros(3)) == 3
+
+
+def test_placement_does_not_hang_on_the_last_bits_of_the_head():
+    # Another BLAS kernel computes the head in another order, which moves its vertices by
+    # an ulp or so. Session 1's male nose tip projects onto an edge that two triangles
+    # share, so a plain argmin picked one or the other by those bits (and every marker of
+    # the head-fixed frame moved with TNOSE).
+    model = facekit.load_face_model()
+    rng = np.random.default_rng(0)
+    for who in [(1, "M"), (1, "F"), (2, "F")]:
+        head = model.head(scan.actor_identity(*who))
+        base = scan.place_markers(model, head)
+        for _ in range(4):
+            shaken = head * (1 + 4e-16 * rng.standard_normal(head.shape))
+            np.testing.assert_array_equal(scan.place_markers(model, shaken).triangle, base.triangle)
+    assert scan.actor(1, "M").placement.triangle[M["TNOSE"]] == 9379
+
+
 def test_markers_are_lifted_along_the_normal(actor):
     model = facekit.load_face_model()
     feet = actor.placement.on_skin(model, model.head(actor.identity))

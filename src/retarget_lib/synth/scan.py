@@ -59,6 +59,7 @@ mean of these landmarks instead (the scan's eyes sit lower under the brows than 
 _HEAD_CENTRE = np.array([0.0, 90.0, 10.0])  # mm: well inside the head, for outward normals
 _CHUNK = 4096  # frames per block of ScannedActor.positions
 _CANDIDATES = 32  # nearest triangles (by centroid) searched for each marker's closest point
+_TIE_MM = 1e-6  # closest points this near to each other are one point (rounding, not geometry)
 ACTOR_SEED = 20_26
 """Root of the seeds of the ten actors' identities and styles."""
 SESSIONS = (1, 2, 3, 4, 5)
@@ -99,6 +100,21 @@ class Placement:
         return np.einsum("mk,mkd->md", self.bary, corners)
 
 
+def _closest_triangle(tris: np.ndarray, dist: np.ndarray, centre_dist: np.ndarray) -> int:
+    """Of the triangles ``tris``, the one whose closest point is nearest (``dist``), ties resolved.
+
+    A closest point on an edge or a corner is shared by several triangles: their
+    distances tie in exact arithmetic, and only the last bits of the BLAS kernel
+    that computed the head would choose between them. Ties (within
+    :data:`_TIE_MM`) go to the triangle whose centroid is nearest, and ties of
+    that to the lowest-numbered triangle, so that every machine places the
+    markers alike.
+    """
+    tied = dist <= dist.min() + _TIE_MM
+    tied &= centre_dist <= centre_dist[tied].min() + _TIE_MM
+    return int(tris[tied].min())
+
+
 def place_markers(
     model: FaceModel, head: np.ndarray, offset: float = MARKER_OFFSET_MM
 ) -> Placement:
@@ -121,14 +137,14 @@ def place_markers(
     out_t, out_b, out_s = [], [], []
     for i, name in enumerate(MARKERS):
         allowed = np.flatnonzero(on_face if name in FACE_MARKERS else on_skin)
-        near = allowed[
-            np.argsort(np.linalg.norm(centroids[allowed] - target[i], axis=1))[:_CANDIDATES]
-        ]
+        centre_dist = np.linalg.norm(centroids[allowed] - target[i], axis=1)
+        near = allowed[np.argsort(centre_dist)[:_CANDIDATES]]
         points = trimesh.triangles.closest_point(
             corners[near], np.repeat(target[i][None], len(near), 0)
         )
-        k = int(np.argmin(np.linalg.norm(points - target[i], axis=1)))
-        tri = int(near[k])
+        tri = _closest_triangle(near, np.linalg.norm(points - target[i], axis=1),
+                                np.linalg.norm(centroids[near] - target[i], axis=1))  # fmt: skip
+        k = int(np.flatnonzero(near == tri)[0])
         bary = trimesh.triangles.points_to_barycentric(corners[tri][None], points[k][None])[0]
         normal = np.cross(corners[tri, 1] - corners[tri, 0], corners[tri, 2] - corners[tri, 0])
         out_t.append(tri)

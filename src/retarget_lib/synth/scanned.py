@@ -48,7 +48,7 @@ from .session import (
     write_ground_truth,
 )
 
-SCANNED_FORMAT_VERSION = 1
+SCANNED_FORMAT_VERSION = 2
 """Bumped whenever the scanned sessions' output changes."""
 
 PAPER_DIALOGS = 14
