@@ -13,7 +13,11 @@ its cost on the held-out test sequences. Above ``--tolerance`` the record is
 stale: some change to the code changed results without bumping
 ``retarget_lib.experiments.RESULTS_VERSION``. The command then exits with
 status 1 and says to bump it and re-record (``bash scripts/execute.sh --record``).
-``--json FILE`` writes every comparison, for measuring the spread.
+Each row names the versions of numpy, scipy, torch and trimesh that differ
+from those the record was made with (``=`` when none do), so that after a
+refresh of requirements.lock the records whose numbers moved are named with
+the packages that moved. ``--json FILE`` writes every comparison, for
+measuring the spread.
 """
 
 from __future__ import annotations
@@ -86,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"FAIL {path}: {err}")
     run = experiments.book_data()
     print(f"retraining on {store.machine_line()}")
-    print("| record | chapter | kind | configuration | stored | retrained | largest difference |")
-    print("|:--|:--|:--|:--|--:|--:|--:|")
+    print("| record | chapter | kind | configuration | stored | retrained | largest difference "
+          "| packages since |\n|:--|:--|:--|:--|--:|--:|--:|:--|")  # fmt: skip
     rows, stale = [], []
     t0 = time.perf_counter()
     for path, record in select(readable, args.sample, args.chapter):
@@ -102,14 +106,18 @@ def main(argv: list[str] | None = None) -> int:
         worst = max(abs(a - s) / abs(s) for s, a in zip(stored, again, strict=True))
         rows.append({"record": path.stem, "chapter": chapter, "stored": stored, "again": again,
                      "difference": worst, "kind": record["kind"]})  # fmt: skip
+        moved = store.package_changes(record["provenance"])
         print(f"| {path.stem[:12]} | {chapter} | {record['kind']} | {config} | "
-              f"{sum(stored):,.1f} | {sum(again):,.1f} | {100 * worst:.3f} % |", flush=True)  # fmt: skip
+              f"{sum(stored):,.1f} | {sum(again):,.1f} | {100 * worst:.3f} % | {moved or '='} |",
+              flush=True)  # fmt: skip
         if worst > args.tolerance:
+            since = f" Packages since it was recorded: {moved}." if moved else ""
             stale.append(
                 f"{path}: stored {sum(stored):,.3f}, retrained {sum(again):,.3f}; a fold differs "
-                f"by {100 * worst:.2f} % (tolerance {100 * args.tolerance:g} %). If a change to the "
-                "code was meant to change results, bump retarget_lib.experiments.RESULTS_VERSION "
-                "and re-record the store (bash scripts/execute.sh --record)"
+                f"by {100 * worst:.2f} % (tolerance {100 * args.tolerance:g} %).{since} If a "
+                "change to the code or the lock was meant to change results, bump "
+                "retarget_lib.experiments.RESULTS_VERSION and re-record the store "
+                "(bash scripts/execute.sh --record)"
             )
     seconds = time.perf_counter() - t0
     if args.json:

@@ -54,6 +54,29 @@ def test_a_source_fingerprint_changes_with_a_module_it_covers_only(tmp_path, mon
             cached.cache_clear()
 
 
+def test_derived_data_are_keyed_by_packages_and_blas_kernel_too(monkeypatch):
+    versions = store.package_versions()
+    assert set(versions) == {"numpy", "scipy", "torch", "trimesh"}
+    assert versions["numpy"] == np.__version__
+    base = store.derived_fingerprint.__wrapped__("rig")
+    assert base == store.derived_fingerprint.__wrapped__("rig") != store.source_fingerprint("rig")
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Prescott")
+    assert store.derived_fingerprint.__wrapped__("rig") != base
+    monkeypatch.delenv("OPENBLAS_CORETYPE")
+    monkeypatch.setattr(store, "package_versions", lambda: {**versions, "scipy": "0.1"})
+    assert store.derived_fingerprint.__wrapped__("rig") != base
+
+
+def test_package_changes_name_what_moved_since_a_record():
+    now = store.package_versions()
+    assert store.package_changes({"packages": dict(now)}) == ""
+    then = {**now, "numpy": "1.0", "trimesh": "2.0"}
+    assert store.package_changes({"packages": then}) == (
+        f"numpy 1.0 -> {now['numpy']}, trimesh 2.0 -> {now['trimesh']}"
+    )
+    assert store.package_changes({}) == "recorded without package versions"
+
+
 def _key(n: int = 1) -> dict:
     return {"config": {"hidden": n}, "data": "abc", "results_version": 1}
 
@@ -68,6 +91,7 @@ def test_records_round_trip_through_the_cache_or_the_store(tmp_path, monkeypatch
     assert found == path and record["result"] == {"total": 3.0}
     made = record["provenance"]
     assert made["wall_s"] == 2.5 and made["machine"] == store.machine()
+    assert made["packages"] == store.package_versions()
     assert set(made["machine"]) == {"cpu", "vector", "threads", "torch", "mkl", "kernel"}
     assert store.find("cross-validation", _key(2)) is None  # another key
     assert store.find("network", _key()) is None  # another kind
@@ -152,6 +176,7 @@ def test_the_store_defaults_to_the_checkout_and_nothing_when_installed(monkeypat
     assert store.recording()
 
 
+@pytest.mark.slow
 def test_importing_any_module_changes_nothing_in_the_process():
     """No environment variable, no numpy alias: a library used in someone else's program."""
     code = """

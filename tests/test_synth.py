@@ -410,7 +410,7 @@ def test_generator_fingerprint_covers_the_generator_and_all_it_imports():
 
     before = synth.generator_fingerprint()
     assert before == synth.generator_fingerprint() and len(before) == 10
-    assert before == store.source_fingerprint("synth")[:10]
+    assert before == store.derived_fingerprint("synth")[:10]
     covered = store.module_closure("synth")
     assert {"synth", "iemocap", "markers"} <= set(covered)  # the file writer and the layout
 

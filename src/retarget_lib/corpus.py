@@ -83,7 +83,7 @@ def book_data() -> RunData:
 
 def _prefix() -> str:
     """The start of the names of the corpora this code builds: format and code fingerprint."""
-    return f"corpus-v{_FORMAT}-{store.source_fingerprint(*BUILT_BY)}-"
+    return f"corpus-v{_FORMAT}-{store.derived_fingerprint(*BUILT_BY)}-"
 
 
 def current_name(path: Path) -> bool:

@@ -21,14 +21,17 @@ commenting code keeps every record. A record's arrays (a network's outputs)
 lie beside it in ``arrays/<id>.npz``. :func:`find` validates what it reads and treats a
 corrupt, truncated or foreign record as a miss, with a warning naming the
 file and the field; :func:`put` writes atomically and notes the provenance
-(:func:`provenance`: commit, date, wall time and the machine).
+(:func:`provenance`: commit, date, wall time, the machine and the versions of
+numpy, scipy, torch and trimesh).
 
 **Fingerprints.** :func:`digest` hashes bytes, text and arrays;
 :func:`source_fingerprint` hashes the sources of some of the package's
 modules together with every package module they import, found by reading
 their ``import`` statements (:func:`module_closure`), so what a fingerprint
 covers is derived from the code, not listed by hand. Cached derived data
-(the synthetic session, the corpus) are keyed by source fingerprints;
+(the synthetic session, the corpus) are keyed by :func:`derived_fingerprint`:
+the source fingerprint, the versions of the packages that compute them and
+the BLAS kernel;
 results are keyed by explicit versions, because a result must survive a
 refactor.
 
@@ -188,6 +191,48 @@ def source_fingerprint(*modules: str) -> str:
     return digest(*parts)
 
 
+COMPUTING_PACKAGES = ("numpy", "scipy", "torch", "trimesh")
+"""The packages whose arithmetic the cached data and the records depend on."""
+
+
+@cache
+def package_versions() -> dict[str, str]:
+    """The installed versions of :data:`COMPUTING_PACKAGES` (``{"numpy": "2.4.6", ...}``)."""
+    from importlib.metadata import version
+
+    return {name: version(name) for name in COMPUTING_PACKAGES}
+
+
+def package_changes(recorded: Mapping[str, Any]) -> str:
+    """How this machine's :func:`package_versions` differ from ``recorded`` (a record's provenance).
+
+    ``""`` when they agree, ``"numpy 2.3.5 -> 2.4.6"`` and so on when not, and
+    a sentence when the record names no versions (it predates that field).
+    """
+    then = recorded.get("packages")
+    if not isinstance(then, Mapping):
+        return "recorded without package versions"
+    now = package_versions()
+    return ", ".join(
+        f"{name} {then.get(name, '?')} -> {now[name]}"
+        for name in COMPUTING_PACKAGES
+        if then.get(name) != now[name]
+    )
+
+
+@cache
+def derived_fingerprint(*modules: str) -> str:
+    """What names derived data in the cache: every input of its computation but the data.
+
+    That is the code (:func:`source_fingerprint` of ``modules``), the versions
+    of the packages that compute it (:func:`package_versions`) and the BLAS
+    kernel that OpenBLAS was told to use (``OPENBLAS_CORETYPE``; the same
+    machine computes in another order under another one).
+    """
+    blas = os.environ.get("OPENBLAS_CORETYPE", "")
+    return digest(source_fingerprint(*modules), json.dumps(package_versions()), blas)
+
+
 def files_key(root: Path) -> str:
     """A hash of the names, sizes and modification times of every file under ``root``."""
     parts: list[str | bytes] = [str(root.resolve())]
@@ -293,12 +338,13 @@ def _commit() -> str:
 
 
 def provenance(wall_s: float) -> dict[str, Any]:
-    """Where and when a record was made: commit, date, wall time, machine, chapter."""
+    """Where and when a record was made: commit, date, wall time, machine, packages, chapter."""
     return {
         "commit": _commit(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "wall_s": wall_s,
         "machine": machine(),
+        "packages": package_versions(),
         "chapter": os.environ.get("RETARGET_CHAPTER", ""),
     }
 

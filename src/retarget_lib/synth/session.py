@@ -250,7 +250,7 @@ def generator_fingerprint() -> str:
     """
     from .. import store
 
-    return store.source_fingerprint(__name__.split(".", 1)[1])[:10]
+    return store.derived_fingerprint(__name__.split(".", 1)[1])[:10]
 
 
 def session_name(seed: int = DEFAULT_SEED) -> str:
