@@ -5,7 +5,9 @@
 #  1. Python 3.11 (3.12 also works) and a virtual environment in .venv
 #     (RETARGET_VENV overrides the place). On Debian, python3-venv is installed
 #     through apt when the venv module is missing and apt can run.
-#  2. The packages of pyproject.toml, the library installed editable.
+#  2. The packages of requirements.lock, at exactly its versions (scripts/lock.py
+#     makes it from pyproject.toml's ranges and checks the installed versions
+#     against it), and the library installed editable.
 #  3. pyrender with --no-deps. Its only release (0.1.45) pins PyOpenGL==3.1.0,
 #     which lacks OSMesaCreateContextAttribs, so OSMesa contexts fail; pip cannot
 #     override a dependency's pin, so pyrender goes in without its dependencies
@@ -81,11 +83,13 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 
 # --- 2 and 3. Packages ------------------------------------------------------
-want=$(cat "$ROOT/pyproject.toml" "$ROOT/scripts/setup.sh" | sha256sum | cut -d' ' -f1)
+LOCK=$ROOT/requirements.lock
+want=$(cat "$ROOT/pyproject.toml" "$LOCK" "$ROOT/scripts/setup.sh" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
-    say "installing packages into $VENV (a few minutes the first time)"
-    "$VENV/bin/python" -m pip install -q --upgrade pip
-    "$VENV/bin/python" -m pip install -q -e "$ROOT[book,test]"
+    say "installing the locked packages into $VENV (a few minutes the first time)"
+    "$VENV/bin/python" -m pip install -q "$(grep -m1 '^pip==' "$LOCK")"
+    "$VENV/bin/python" -m pip install -q -r "$LOCK"
+    "$VENV/bin/python" -m pip install -q --no-deps -e "$ROOT"
     nodeps=$("$VENV/bin/python" - "$ROOT/pyproject.toml" <<'PY'
 import sys, tomllib
 with open(sys.argv[1], "rb") as f:
@@ -97,6 +101,7 @@ PY
     # pip check flags the PyOpenGL pin that step 3 deliberately ignores; show anything else.
     problems=$("$VENV/bin/python" -m pip check 2>&1 | grep -v -i -e '^pyrender .*pyopengl' -e '^No broken' || true)
     [ -z "$problems" ] || say "pip check: $problems"
+    "$VENV/bin/python" "$ROOT/scripts/lock.py" --installed || exit 1
     echo "$want" >"$STAMP"
 fi
 

@@ -6,6 +6,7 @@ import re
 import tomllib
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,13 +29,46 @@ def _pip_section(env: dict) -> list[str]:
     return sections[0]
 
 
-def test_environment_names_the_same_packages_as_pyproject():
-    project = _pyproject()["project"]
-    wanted = [*project["dependencies"]]
-    for extra in ("book", "test"):
-        wanted += project["optional-dependencies"][extra]
+def test_environment_installs_the_lock():
     env = yaml.safe_load((ROOT / "environment.yml").read_text())
-    assert sorted(map(_normalise, _pip_section(env))) == sorted(map(_normalise, wanted))
+    assert _pip_section(env) == ["-r requirements.lock"]
+
+
+def test_the_lock_pins_every_requirement_of_pyproject_within_its_range(tmp_path):
+    lock = _script("lock")
+    assert lock.disagreements() == []
+    pins = lock.read_lock()
+    assert {"numpy", "scipy", "torch", "trimesh", "pip"} <= set(pins)
+    assert all(re.fullmatch(r"[0-9][0-9a-z.]*", v) for v in pins.values())  # no +cpu label
+    pyproject = tmp_path / "pyproject.toml"
+    pyproject.write_text(
+        '[project]\ndependencies = ["numpy>=2.0,<3", "Scipy_Extra>=1"]\n'
+        '[project.optional-dependencies]\nbook = ["nbval>=0.11"]\ntest = []\n'
+    )
+    bad = tmp_path / "requirements.lock"
+    bad.write_text("# a comment\nnumpy==3.0.1\nnbval==0.11.0  # ok\n")
+    assert lock.disagreements(bad, pyproject) == [
+        "numpy: the lock pins 3.0.1, pyproject.toml asks numpy>=2.0,<3",
+        "Scipy_Extra: required by pyproject.toml (Scipy_Extra>=1), not in the lock",
+    ]
+
+
+def test_a_lock_line_that_is_not_a_pin_is_named(tmp_path):
+    lock = _script("lock")
+    bad = tmp_path / "requirements.lock"
+    bad.write_text("numpy==2.4.6\nscipy>=1.11\n")
+    with pytest.raises(ValueError, match=r"requirements.lock, line 2: expected name==version"):
+        lock.read_lock(bad)
+    bad.write_text("numpy==2.4.6\nNumPy==2.4.5\n")
+    with pytest.raises(ValueError, match=r"line 2: NumPy is pinned twice"):
+        lock.read_lock(bad)
+
+
+def test_the_set_up_installs_exactly_the_lock():
+    setup = (ROOT / "scripts" / "setup.sh").read_text()
+    assert 'pip install -q -r "$LOCK"' in setup and 'lock.py" --installed' in setup
+    assert "$LOCK" in setup.split("want=", 1)[1].splitlines()[0]  # a new lock reinstalls
+    assert _script("lock").not_installed() == []  # this environment is the locked one
 
 
 def test_environment_has_python_311_and_osmesa_from_conda_forge():
@@ -52,8 +86,9 @@ def test_packages_installed_without_dependencies_are_explained_in_environment():
     for req in nodeps:
         assert f"pip install --no-deps {req}" in text
         name = _normalise(req)[0]
-        listed = {_normalise(r)[0] for r in _pip_section(yaml.safe_load(text))}
-        assert name not in listed, f"{req} must not be in the pip section (its pin breaks OSMesa)"
+        assert name not in _script("lock").read_lock(), (
+            f"{req} must not be locked (its pin breaks OSMesa)"
+        )
 
 
 def test_pyrender_is_not_a_regular_dependency_and_its_real_needs_are():
@@ -237,3 +272,42 @@ def test_chapter_times_joins_the_two_nbval_reports_in_reading_order(tmp_path, ca
         "| rnn_steps | 9 |",
         "| all chapters | 41 |",
     ]
+
+
+def test_the_chapters_changed_since_main_are_found_by_git(tmp_path, monkeypatch):
+    import subprocess
+
+    chapters = _script("chapters")
+
+    def git(*words: str) -> None:
+        subprocess.run(["git", "-C", str(tmp_path), *words], check=True, capture_output=True)
+
+    git("init", "-q", "-b", "main")
+    git("config", "user.email", "t@example.org")
+    git("config", "user.name", "t")
+    for name in ("a", "b", "c"):
+        (tmp_path / f"{name}.ipynb").write_text("{}")
+    git("add", ".")
+    git("commit", "-q", "-m", "chapters")
+    monkeypatch.setattr(chapters, "ROOT", tmp_path)
+    assert chapters.changed_since() == set()
+    git("checkout", "-q", "-b", "work")
+    (tmp_path / "a.ipynb").write_text('{"cells": []}')
+    git("commit", "-q", "-am", "a changed")
+    (tmp_path / "b.ipynb").write_text('{"cells": []}')  # changed, not committed
+    (tmp_path / "new.ipynb").write_text("{}")  # not tracked yet
+    found = {p.name for p in chapters.changed_since()}
+    assert found == {"a.ipynb", "b.ipynb", "new.ipynb"}
+    assert {p.name for p in chapters.changed_since("no-such-branch")} == {"b.ipynb", "new.ipynb"}
+
+
+def test_the_two_nbval_lanes_share_out_every_chapter():
+    chapters = _script("chapters")
+    toc = chapters.toc_chapters()
+    lanes = {p: chapters.lane(p) for p in toc}
+    assert set(lanes.values()) == {1, 2}
+    assert all(lanes[p] == 2 for p in toc if chapters.shows_rnn_results(p))
+    stems = {p.stem: p for p in toc}
+    for name in chapters.SECOND_LANE:  # a chapter of the book, moved only to balance the lanes
+        assert name in stems and not chapters.shows_rnn_results(stems[name])
+        assert lanes[stems[name]] == 2
