@@ -7,7 +7,9 @@
     python scripts/chapters.py --elsewhere          # chapters stored from another kind of CPU
     python scripts/chapters.py --rnn                # the chapters that show RNN results
     python scripts/chapters.py --no-rnn             # the others
+    python scripts/chapters.py --lane 1             # the chapters of each nbval lane of test.sh
     python scripts/chapters.py --one-thread         # the environment words of ONE_THREAD
+    python scripts/chapters.py --changed            # chapters changed since main (test.sh --quick)
 
 Execution runs each notebook top to bottom in a fresh kernel with the working
 folder set to the notebook's own, keeps the outputs, drops per-cell timing
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -47,6 +50,17 @@ MISS = "not in the results store"
 
 RNN_CALLS = ("experiments.cross_validate", "experiments.final_retargeter", "thesis_retargeters")
 """The calls through which a chapter shows RNN results (read from the store, trained on a miss)."""
+
+
+SECOND_LANE = ("retarget",)
+"""Chapters without RNN results that the test command's second nbval lane runs, after those
+with them and as another machine would, so that its two lanes take about as long (the first
+lane took 217 s and the second 141 s before ``retarget``, 34 s, moved)."""
+
+
+def lane(path: Path) -> int:
+    """The nbval lane of scripts/test.sh that runs a chapter: 2 for RNN results and SECOND_LANE."""
+    return 2 if path.stem in SECOND_LANE or shows_rnn_results(path) else 1
 
 
 def shows_rnn_results(path: Path) -> bool:
@@ -77,6 +91,21 @@ def toc_chapters() -> list[Path]:
     walk(toc.get("parts", []))
     walk(toc.get("chapters", []))
     return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").exists()]
+
+
+def changed_since(base: str = "main") -> set[Path]:
+    """Files that differ from the merge base of ``base`` and HEAD: committed, staged, in the tree or new.
+
+    Where ``base`` is unknown (a clone without that branch), the changes against HEAD.
+    """
+
+    def git(*words: str) -> list[str]:
+        run = subprocess.run(["git", "-C", str(ROOT), *words], capture_output=True, text=True)
+        return run.stdout.splitlines() if run.returncode == 0 else []
+
+    fork = (git("merge-base", base, "HEAD") or git("rev-parse", "HEAD"))[:1]
+    names = git("diff", "--name-only", *fork) + git("ls-files", "--others", "--exclude-standard")
+    return {(ROOT / n).resolve() for n in names}
 
 
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
@@ -146,11 +175,15 @@ def main(argv: list[str] | None = None) -> int:
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--rnn", action="store_true", help="only the chapters showing RNN results")
     group.add_argument("--no-rnn", action="store_true", help="only the other chapters")
+    group.add_argument("--lane", type=int, choices=(1, 2), help="only one nbval lane's chapters")
     parser.add_argument(
         "--record", action="store_true", help="write what the chapters train into results/"
     )
     parser.add_argument(
         "--one-thread", action="store_true", help="print the environment words of ONE_THREAD"
+    )
+    parser.add_argument(
+        "--changed", action="store_true", help="only the chapters changed since main"
     )
     parser.add_argument(
         "chapters", nargs="*", type=Path, help="notebooks (default: all of _toc.yml)"
@@ -162,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
     chapters = [p.resolve() for p in args.chapters] or toc_chapters()
     if args.rnn or args.no_rnn:
         chapters = [p for p in chapters if shows_rnn_results(p) == args.rnn]
+    if args.lane:
+        chapters = [p for p in chapters if lane(p) == args.lane]
+    if args.changed:
+        changed = changed_since()
+        chapters = [p for p in chapters if p in changed]
     missing = [p for p in chapters if not p.is_file()]
     if missing:
         parser.error(f"no such notebook: {', '.join(map(str, missing))}")

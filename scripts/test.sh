@@ -1,24 +1,38 @@
 #!/usr/bin/env bash
 # README command 2: every check CI runs, set-up included.
-#   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser),
-#      under coverage, and the core modules' branch coverage against its floor
-#      (scripts/core_coverage.py)
-#   3. nbval over every chapter: those showing RNN results as another kind of CPU
-#      would run them (scripts/other_machine.py), so that their stored outputs are
-#      shown not to hang on the machine that recorded the results store; the two
-#      groups side by side
+#   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser)
+#      on two workers, under coverage, and the core modules' branch coverage against
+#      its floor (scripts/core_coverage.py)
+#   3. nbval over every chapter, in two lanes side by side: the second runs those
+#      showing RNN results (and retarget, which balances the lanes) as another kind
+#      of CPU would (scripts/other_machine.py), so that their stored outputs are
+#      shown not to hang on the machine that recorded the results store
 #   4. the retrain check: the cheapest record of each chapter retrained from scratch
 #      and compared with the store (scripts/retrain.py --sample)
 #   5. the book build, warnings as errors
 #   6. Chromium (tests/browser): the built book (every page, links, images, a player), and
 #      the chapters with live players run in JupyterLab (bash scripts/lab.sh)
-# Each stage prints its wall time; any failure stops the run with its exit code.
+# Everything generated that a chapter or a test reads (sessions, corpora, compiled
+# kernels, trained networks) is built in this run, into a cache of its own that
+# starts empty (_build/test-cache, as RETARGET_CACHE): only the committed results
+# store and downloaded packages carry over, so a warm machine sees what a fresh
+# clone sees. Each stage prints its wall time; any failure stops the run.
+#
+#   bash scripts/test.sh --quick   the development loop, not a substitute for the
+#      whole command: ruff, mypy, the unit tests not marked slow (each under a
+#      second), and nbval over the chapters changed since main (committed or
+#      not), on the usual cache
 set -euo pipefail
-if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then
-    echo "usage: bash scripts/test.sh   (no arguments)"
-    sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed -e '$d' -e 's/^# \{0,1\}//'
-    exit 0
-fi
+QUICK=0
+case "${1:-}" in
+    -h|--help)
+        echo "usage: bash scripts/test.sh [--quick]"
+        sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed -e '$d' -e 's/^# \{0,1\}//'
+        exit 0 ;;
+    --quick) QUICK=1 ;;
+    "") ;;
+    *) echo "usage: bash scripts/test.sh [--quick]   (got '$1')" >&2; exit 2 ;;
+esac
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${RETARGET_VENV:-$ROOT/.venv}
 cd "$ROOT"
@@ -37,17 +51,44 @@ stage() {
     echo "<== $name: $((SECONDS - t0)) s"
 }
 
+lint() {
+    stage "ruff" "$VENV/bin/ruff" check src tests benchmarks scripts
+    stage "ruff format" "$VENV/bin/ruff" format --check src tests benchmarks scripts
+    stage "mypy" "$VENV/bin/mypy" src
+}
+if [ "$QUICK" -eq 1 ]; then
+    start=$SECONDS
+    stage "set-up" bash "$ROOT/scripts/setup.sh"
+    lint
+    stage "unit tests not marked slow" "$VENV/bin/pytest" -q -p no:cacheprovider -m "not slow" \
+        --ignore=tests/browser tests
+    mapfile -t changed < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --changed)
+    if [ ${#changed[@]} -gt 0 ]; then
+        stage "nbval (${#changed[@]} chapters changed since main)" env RETARGET_PROFILE=book \
+            "$VENV/bin/pytest" -q -p no:cacheprovider --nbval --nbval-current-env \
+            --nbval-sanitize-with "$ROOT/tests/nbval_sanitize.cfg" "${changed[@]}"
+    else
+        echo "no chapter changed since main: nbval left out"
+    fi
+    echo "quick checks passed in $((SECONDS - start)) s (not a substitute for bash scripts/test.sh)"
+    exit 0
+fi
+export RETARGET_CACHE="$ROOT/_build/test-cache"
+unset RETARGET_KERNELS
+rm -rf "$RETARGET_CACHE"
+mkdir -p "$RETARGET_CACHE"
 stage "set-up" bash "$ROOT/scripts/setup.sh" --browser
-stage "ruff" "$VENV/bin/ruff" check src tests benchmarks scripts
-stage "ruff format" "$VENV/bin/ruff" format --check src tests benchmarks scripts
-stage "mypy" "$VENV/bin/mypy" src
-mkdir -p "$ROOT/_build"
-stage "unit tests, with branch coverage" env COVERAGE_FILE="$ROOT/_build/.coverage" \
-    "$VENV/bin/python" -m coverage run --branch --source="$ROOT/src/retarget_lib" \
-    -m pytest -q -p no:cacheprovider --ignore=tests/browser tests
+lint
+read -r -a one_thread < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --one-thread)
+# Two workers, one thread each (most tests use one core; torch and BLAS would
+# otherwise fight over both), each test file on one worker in its order.
+stage "unit tests, with branch coverage" env "${one_thread[@]}" COVERAGE_FILE="$ROOT/_build/.coverage" \
+    "$VENV/bin/pytest" -q -p no:cacheprovider -n 2 --dist loadfile --cov=retarget_lib \
+    --cov-branch --cov-report= --ignore=tests/browser --durations=25 \
+    --junitxml="$ROOT/_build/unit-junit.xml" tests
 stage "core coverage floor" "$VENV/bin/python" "$ROOT/scripts/core_coverage.py" --data "$ROOT/_build/.coverage"
-mapfile -t plain < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --no-rnn)
-mapfile -t rnn < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --rnn)
+mapfile -t plain < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --lane 1)
+mapfile -t rnn < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --lane 2)
 elsewhere=$("$VENV/bin/python" "$ROOT/scripts/chapters.py" --elsewhere)
 if [ -n "$elsewhere" ]; then
     echo "note: stored outputs from another machine (their RNN results come from results/;"
@@ -69,8 +110,6 @@ both_nbval() {
     # not build them twice.
     mkdir -p "$ROOT/_build"
     local plain_rc=0 rnn_rc=0 plain_pid rnn_pid
-    local one_thread
-    read -r -a one_thread < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --one-thread)
     nbval_env=("${one_thread[@]}")
     nbval nbval-junit.xml "${plain[@]}" > "$ROOT/_build/nbval.log" 2>&1 &
     plain_pid=$!
@@ -80,7 +119,7 @@ both_nbval() {
     wait "$plain_pid" || plain_rc=$?
     wait "$rnn_pid" || rnn_rc=$?
     echo "--- ${#plain[@]} chapters:"; cat "$ROOT/_build/nbval.log"
-    echo "--- ${#rnn[@]} chapters that show RNN results, as another machine would (${other[*]}):"
+    echo "--- ${#rnn[@]} chapters (RNN results, and chapters.SECOND_LANE), as another machine would (${other[*]}):"
     cat "$ROOT/_build/nbval-rnn.log"
     [ "$plain_rc" -eq 0 ] && [ "$rnn_rc" -eq 0 ]
 }

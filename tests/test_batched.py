@@ -54,6 +54,7 @@ def test_bad_stack_arguments_are_named_exactly():
     StackedLSTM([3], [2], 1, 1, 0.99)  # the largest ones allowed
 
 
+@pytest.mark.slow
 def test_bad_inputs_of_a_stack_are_named_exactly():
     feats, specs = _toy()
     both = _stack(specs, bidirectional=True)
@@ -136,6 +137,7 @@ def test_a_subset_of_narrower_models_keeps_their_outputs_and_settings():
     np.testing.assert_allclose(probabilities(sub, [specs[1]], feats, q[:1])[0], full[1])
 
 
+@pytest.mark.slow
 def test_an_exported_trained_model_keeps_its_trained_forget_gate_bias():
     feats, specs = _toy()
     stack = _stack(specs)

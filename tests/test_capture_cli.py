@@ -95,6 +95,7 @@ def test_c3d_round_trip_agrees_with_the_c3d_package(tmp_path, take):
     assert not ok[np.isnan(take.xyz).any(axis=2)].any()  # a gap is invalid in both readers
 
 
+@pytest.mark.slow
 def test_a_c3d_longer_than_its_header_counts_is_read_whole(tmp_path, take):
     n = 0xFFFF + 500  # more frames than the C3D header's 16 bits count (ezc3d stops at 65,535)
     xyz = np.tile(take.xyz, (n // len(take) + 1, 1, 1))[:n]
@@ -209,6 +210,7 @@ def _retarget(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_the_command_solves_a_c3d_into_csv_and_glb(tmp_path, take):
     capture = write_c3d(tmp_path / "take.c3d", take)
     info = _retarget("info", str(capture))
@@ -234,6 +236,7 @@ def test_the_command_solves_a_c3d_into_csv_and_glb(tmp_path, take):
 
 @pytest.mark.skipif(shutil.which("node") is None or not VALIDATOR.is_dir(),
                     reason="the Khronos glTF validator (node and .venv/node, from scripts/setup.sh --browser) is not installed")  # fmt: skip
+@pytest.mark.slow
 def test_the_glb_passes_the_khronos_validator(tmp_path, take):
     capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 120)))
     out = tmp_path / "take.glb"
@@ -245,6 +248,7 @@ def test_the_glb_passes_the_khronos_validator(tmp_path, take):
     assert report.returncode == 0 and result["errors"] == 0 and result["warnings"] == 0, result
 
 
+@pytest.mark.slow
 def test_bad_input_exits_2_and_leaves_no_output(tmp_path, take):
     (tmp_path / "empty.c3d").write_bytes(b"")
     out = tmp_path / "x.csv"
@@ -317,6 +321,7 @@ def test_a_weights_csv_that_cannot_be_read_names_the_file_and_line(tmp_path):
     assert read_weights_csv(live, fps=60.0)[0][-1] == pytest.approx(4 / 60)
 
 
+@pytest.mark.slow
 def test_arkit_shapes_give_live_link_face_csv_and_a_glb_of_53_targets(tmp_path, take):
     capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 480)))
     out_csv, out_glb = tmp_path / "arkit.csv", tmp_path / "arkit.glb"
@@ -340,6 +345,7 @@ def test_arkit_shapes_give_live_link_face_csv_and_a_glb_of_53_targets(tmp_path, 
     assert back.accessors[back.animations[0].samplers[0].output].count == 480 * 53
 
 
+@pytest.mark.slow
 def test_the_solve_with_a_ridge_of_the_scan_controls_is_the_cli_s(tmp_path, take):
     from retarget_lib.clean import clean
     from retarget_lib.cli import ARKIT_RIDGE, neutral_frame
@@ -385,6 +391,7 @@ def _calibration_take() -> tuple[Mocap, dict[str, list[int]], Rig]:
     return Mocap(frame, (frame - 1) / 120, xyz), poses, rig
 
 
+@pytest.mark.slow
 def test_calibrate_writes_the_rig_that_solve_reads(tmp_path, take):
     capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 600)))
     rig_file, direct, via = tmp_path / "rig.npz", tmp_path / "direct.csv", tmp_path / "via.csv"
@@ -403,6 +410,7 @@ def test_calibrate_writes_the_rig_that_solve_reads(tmp_path, take):
     assert bad.returncode == 2 and "none.npz: no such file" in bad.stderr
 
 
+@pytest.mark.slow
 def test_calibrate_from_held_poses_recovers_the_rig(tmp_path):
     mocap, poses, truth = _calibration_take()
     capture = write_c3d(tmp_path / "calib.c3d", mocap)
@@ -432,6 +440,7 @@ def test_calibrate_from_held_poses_recovers_the_rig(tmp_path):
         )
 
 
+@pytest.mark.slow
 def test_the_rbfn_command_retargets_with_the_books_rbfn(tmp_path, take):
     capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 360)))
     out = tmp_path / "rbfn.csv"
@@ -448,6 +457,7 @@ EXTRAS_MODULES = ("pyrender", "jupyter_book", "sphinx_exercise", "ipykernel", "n
 (installed by the set-up with --no-deps)."""
 
 
+@pytest.mark.slow
 def test_the_command_needs_none_of_the_extras(tmp_path, take):
     """``pip install .`` gives a working command: run it with the extras' modules unimportable."""
     capture = write_c3d(tmp_path / "take.c3d", take.take(slice(0, 240)))

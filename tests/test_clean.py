@@ -367,6 +367,7 @@ def _check_properties(xyz: np.ndarray, max_step: float, **kwargs) -> None:
     assert report_again.is_empty
 
 
+@pytest.mark.slow
 @_fast
 @given(_arrays, _steps)
 def test_properties_on_arbitrary_values(xyz, max_step):
@@ -374,6 +375,7 @@ def test_properties_on_arbitrary_values(xyz, max_step):
     _check_properties(xyz, max_step, names=SMALL)
 
 
+@pytest.mark.slow
 @_fast
 @given(_arrays, _steps)
 def test_properties_without_the_eyelid_rule(xyz, max_step):
@@ -410,6 +412,7 @@ def _faulty(draw) -> tuple[np.ndarray, float]:
     return xyz, max_step
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(_faulty())
 def test_properties_on_plausible_faulty_series(case):
@@ -437,6 +440,7 @@ def test_clean_data_comes_out_unchanged_with_an_empty_report(seed, frames, speed
         assert getattr(report, mask).shape == xyz.shape
 
 
+@pytest.mark.slow
 def test_fast_equals_reference_on_a_longer_face_recording():
     rng = np.random.default_rng(7)
     xyz = _face(1500, seed=3)
@@ -456,6 +460,7 @@ def test_fast_equals_reference_on_a_longer_face_recording():
     assert np.array_equal(again, out) and report_again.is_empty
 
 
+@pytest.mark.slow
 def test_fast_equals_reference_on_a_realistic_synthetic_recording():
     """The synthetic actor: noise, speech and blinks make thousands of jump-rule runs."""
     from retarget_lib import synth

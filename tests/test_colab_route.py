@@ -52,6 +52,7 @@ def _run(args: list[str] | str, **kwargs) -> subprocess.CompletedProcess:
     return done
 
 
+@pytest.mark.slow
 def test_the_colab_lines_install_the_library_and_a_chapter_renders_characters(tmp_path):
     apt, pip = colab_lines()
     packages = apt.split("install", 1)[1].split()
@@ -69,7 +70,8 @@ def test_the_colab_lines_install_the_library_and_a_chapter_renders_characters(tm
     _run([sys.executable, "-m", "venv", str(venv)])
     python = str(venv / "bin" / "python")
     _run([python, "-m", "pip", "install", "-q", "--upgrade", "pip"])  # Colab's pip is recent
-    _run([python, "-m", "pip", "install", "-q", *COLAB_HAS])
+    # Colab ships these ready; byte-compiling them here would only cost time
+    _run([python, "-m", "pip", "install", "-q", "--no-compile", *COLAB_HAS])
     assert "<you>/<repo>" in pip, pip
     line = re.sub(r"git\+https://github\.com/<you>/<repo>", f"git+file://{ROOT}", pip)
     env = {

@@ -73,6 +73,7 @@ def scanned_root(tmp_path_factory):
         mp.undo()
 
 
+@pytest.mark.slow
 def test_rigs_of_a_scanned_session(scanned_root):
     from retarget_lib.characters import load_character
     from retarget_lib.iemocap import open_session

@@ -34,6 +34,8 @@ VENV = Path(sys.prefix)
 SLOW = {
     "bash scripts/book.sh": "builds the whole book",
     "bash scripts/test.sh": "is the test command itself",
+    "bash scripts/fresh_check.sh": "runs the whole test command in a fresh clone",
+    ".venv/bin/python scripts/lock.py": "resolves the packages afresh and rewrites the lock",
     "bash scripts/execute.sh": "re-executes chapters in place, minutes each",
     "bash scripts/retrain.sh": "retrains records of the results store, a minute or more",
     "bash scripts/mutation.sh": "takes hours",
@@ -105,6 +107,7 @@ def _runs() -> dict[str, tuple[str, list[str]]]:
 RUNS = _runs()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("run", RUNS)
 def test_a_documented_command_runs(run, takes):
     page, args = RUNS[run]

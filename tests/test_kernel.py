@@ -116,6 +116,7 @@ def test_loading_the_kernel_keeps_subnormal_numbers():
     assert tiny * np.float32(1.0) > 0 and torch.tensor(1e-40) * 1 > 0  # no flush-to-zero
 
 
+@pytest.mark.slow
 @needs_kernel
 def test_a_stack_trains_the_same_with_the_kernel_or_torch_steps():
     gen = np.random.default_rng(0)

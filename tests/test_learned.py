@@ -23,6 +23,7 @@ def test_onto_actor_moves_and_scales_a_face_onto_another():
         onto_actor(frames[:, :50], actor, actor)
 
 
+@pytest.mark.slow
 def test_the_rbfn_gives_a_larger_face_the_weights_of_the_actor_it_learned():
     run = book_data()
     frames = run.corpus.frames[:600]
@@ -37,6 +38,7 @@ def test_the_rbfn_gives_a_larger_face_the_weights_of_the_actor_it_learned():
         learned_weights("svm", frames, neutral)
 
 
+@pytest.mark.slow
 def test_the_rnn_answers_every_frame_holding_the_edges(tmp_path, monkeypatch):
     monkeypatch.setenv("RETARGET_CACHE", str(tmp_path))
     run = book_data()

@@ -249,6 +249,7 @@ def test_static_player_ids_are_deterministic(monkeypatch):
     assert f"anim{id1}.play_animation()" in first
 
 
+@pytest.mark.slow
 def test_static_player_size_for_80_frames_with_weights():
     """80 frames of 55 markers plus the 14 blendshape bars stay under 1 MB (measured 0.59 MB)."""
     time, xyz = talking_face(960)

@@ -86,6 +86,7 @@ def test_render_shape_dtype_and_content(name, neutral):
     assert wide.shape == (96, 160, 3)
 
 
+@pytest.mark.slow
 @needs_gl
 def test_same_input_same_pixels(neutral):
     w = one("smile", "left_eye_closed", value=0.7)
@@ -210,6 +211,7 @@ def test_a_character_of_53_shapes_renders_its_controls():
         render.render_sequence(controls, np.zeros((2, 14)), SIZE)
 
 
+@pytest.mark.slow
 @needs_gl
 def test_one_renderer_per_character_and_size():
     render.clear_render_cache()

@@ -328,6 +328,7 @@ def _counting(monkeypatch, name: str) -> dict[str, int]:
     return seen
 
 
+@pytest.mark.slow
 def test_on_the_books_flickering_frames_cycling_rows_reach_the_monotone_finish(monkeypatch):
     frames, rig = _book_slice()
     finished = _counting(monkeypatch, "_primal_active_set")
@@ -336,6 +337,7 @@ def test_on_the_books_flickering_frames_cycling_rows_reach_the_monotone_finish(m
     _assert_optimal(frames, rig, w)
 
 
+@pytest.mark.slow
 def test_rows_the_monotone_finish_leaves_go_to_bvls(monkeypatch):
     import retarget_lib.solve as module
 
@@ -423,6 +425,7 @@ def _costs_match(w: np.ndarray, rows: np.ndarray | slice = slice(None)) -> None:
     np.testing.assert_allclose(mine, theirs, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_the_monotone_finish_alone_reaches_the_optimum_from_any_start():
     from retarget_lib.solve import _Inverses, _primal_active_set
 

@@ -258,6 +258,7 @@ def test_fit_many_equals_separate_fits_and_is_deterministic():
     np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_shared_fits_train_a_model_two_configurations_hold_once_with_the_same_result(
     monkeypatch,
 ):
@@ -397,6 +398,7 @@ def _run_data():
     return RunData.of(corpus, Rig(frames[0], rng.normal(0, 5, size=(14, 53, 3))))
 
 
+@pytest.mark.slow
 def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
     from retarget_lib import experiments
     from retarget_lib.store import StoreMissWarning
@@ -429,6 +431,7 @@ def test_cross_validation_runner_folds_cache_and_keys(tmp_path, monkeypatch):
     assert not longer.cached and longer.column() != first.column()  # other windows
 
 
+@pytest.mark.slow
 def test_configurations_cross_validated_together_score_as_each_alone(tmp_path, monkeypatch):
     from retarget_lib import experiments
 
@@ -493,6 +496,7 @@ def test_a_record_key_holds_what_determines_the_result_and_no_source(tmp_path, m
     assert set(experiments.profile("book").ablation_blendshapes) < set(BLENDSHAPES)
 
 
+@pytest.mark.slow
 def test_a_bad_record_is_named_and_trained_again(tmp_path, monkeypatch):
     from retarget_lib import experiments
 
@@ -583,6 +587,7 @@ def test_parameter_count_matches_a_stacked_model():
     assert parameter_count(24, 400) == 4 * 400 * (24 + 400 + 1)  # one cell, no output layer
 
 
+@pytest.mark.slow
 def test_final_retargeter_trains_on_every_window_and_is_cached(tmp_path, monkeypatch):
     from retarget_lib import experiments, protocol
 

@@ -70,6 +70,7 @@ def test_closest_triangle_resolves_ties_the_same_way_everywhere():
     assert scan._closest_triangle(np.array([12, 7, 3]), dist[::-1].copy(), np.zeros(3)) == 3
 
 
+@pytest.mark.slow
 def test_placement_does_not_hang_on_the_last_bits_of_the_head():
     # Another BLAS kernel computes the head in another order, which moves its vertices by
     # an ulp or so. Session 1's male nose tip projects onto an edge that two triangles

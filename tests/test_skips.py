@@ -29,6 +29,7 @@ def test_which_skips_are_expected(monkeypatch):
 @pytest.mark.parametrize(
     ("reason", "status"), [("no offscreen OpenGL", 1), ("EGL not installed here", 0)]
 )
+@pytest.mark.slow
 def test_an_unexpected_skip_fails_the_run_and_an_expected_one_is_named(tmp_path, reason, status):
     (tmp_path / "conftest.py").write_text((ROOT / "tests" / "conftest.py").read_text())
     (tmp_path / "test_one.py").write_text(

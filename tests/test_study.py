@@ -20,6 +20,7 @@ def _clips(chars=("human", "beast"), exprs=("angry", "sad", "happy")):
     }  # fmt: skip
 
 
+@pytest.mark.slow
 def test_export_writes_blind_pairs_and_a_separate_key(tmp_path):
     clips = _clips()
     paths = study.export_pairs(clips, tmp_path / "survey", tmp_path / "key" / "key.json", seed=3)
