@@ -17,7 +17,7 @@ from IPython.display import HTML
 from ipywidgets.widgets.widget_link import Link
 from matplotlib.colors import to_hex, to_rgba
 
-from retarget_lib import plotting, widgets
+from retarget_lib import markers, plotting, widgets
 from retarget_lib.markers import (
     BLENDSHAPES,
     FACE_MARKERS,
@@ -84,7 +84,7 @@ def _close_figures():
 
 
 def test_marker_colours_follow_figure_1():
-    colours = [to_rgba(c) for c in plotting.marker_colours(MARKERS)]
+    colours = [to_rgba(c) for c in markers.marker_colours(MARKERS)]
     assert len(colours) == 55
     expected = {"eyes": RED, "lower": GREEN, "upper": BLUE}
     for group, names in FIGURE1_GROUPS.items():
@@ -93,8 +93,8 @@ def test_marker_colours_follow_figure_1():
     assert colours[MARKERS.index("LHD")] == GREY
     assert colours[MARKERS.index("RHD")] == GREY
     # the 53 face markers are all in a group; spelling variants are accepted
-    assert GREY not in [to_rgba(c) for c in plotting.marker_colours(FACE_MARKERS)]
-    assert to_rgba(plotting.marker_colours(["MOU1", "LBR01"])[0]) == GREEN
+    assert GREY not in [to_rgba(c) for c in markers.marker_colours(FACE_MARKERS)]
+    assert to_rgba(markers.marker_colours(["MOU1", "LBR01"])[0]) == GREEN
 
 
 def test_plot_face_front_colours_points_and_orientation():

@@ -17,6 +17,8 @@ Conventions used across the library:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 MARKERS: tuple[str, ...] = (
@@ -110,6 +112,11 @@ FIGURE1_GROUPS: dict[str, tuple[str, ...]] = {
 
 FIGURE1_COLOURS: dict[str, str] = {"eyes": "red", "lower": "green", "upper": "blue"}
 """Figure 1's colours: eyes red, lower face green, upper face blue."""
+
+OTHER_COLOUR = "grey"
+"""Colour of markers outside Figure 1's groups (the head markers)."""
+
+_GROUP_OF = {name: group for group, names in FIGURE1_GROUPS.items() for name in names}
 
 EYELID_RULE: tuple[tuple[str, str], ...] = (("LLID", "LC8"), ("RLID", "RC8"))
 """Section 4.1: each eyelid marker and the cheek marker it may never be below."""
@@ -226,3 +233,13 @@ def input_features(blendshape: str, inputs: str = "all") -> np.ndarray:
             return np.arange(3 * len(FACE_MARKERS), dtype=np.intp)
         return feature_index(spec)
     raise ValueError(f"inputs must be 'all', 'regions' or 'specific', not {inputs!r}")
+
+
+def marker_group(name: str) -> str:
+    """The Figure 1 group of a marker: ``"eyes"``, ``"lower"``, ``"upper"`` or ``"other"``."""
+    return _GROUP_OF.get(canonical_name(name), "other")
+
+
+def marker_colours(names: Sequence[str]) -> list[str]:
+    """One colour per marker name, by Figure 1 group (grey for markers in no group)."""
+    return [FIGURE1_COLOURS.get(marker_group(n), OTHER_COLOUR) for n in names]

@@ -29,9 +29,11 @@ from .markers import (
     EXPRESSIONS,
     FACE_MARKERS,
     FIGURE1_COLOURS,
-    FIGURE1_GROUPS,
     MARKERS,
+    OTHER_COLOUR,
     canonical_name,
+    marker_colours,
+    marker_group,
 )
 
 if TYPE_CHECKING:
@@ -42,8 +44,6 @@ if TYPE_CHECKING:
 
 View = Literal["front", "side", "3d"]
 
-OTHER_COLOUR = "grey"
-"""Colour of markers outside Figure 1's groups (the head markers)."""
 
 GROUP_ORDER: tuple[str, ...] = ("eyes", "lower", "upper", "other")
 """Drawing order of the marker groups; ``"other"`` holds markers in no Figure 1 group."""
@@ -67,7 +67,6 @@ EXPRESSION_COLOURS: dict[str, str] = {
 """The fixed colour of each of the thesis's five expressions, and of ``"other"``."""
 
 _EXPRESSION_CODES = {"ang": "angry", "fru": "frustrated", "hap": "happy", "neu": "neutral"}
-_GROUP_OF = {name: group for group, names in FIGURE1_GROUPS.items() for name in names}
 _AXES = "xyz"
 _SMALL = 8.5  # font size of ticks, labels and legends
 
@@ -87,16 +86,6 @@ def _default_names(n_markers: int, names: Sequence[str] | None) -> tuple[str, ..
     if n_markers == len(FACE_MARKERS):
         return FACE_MARKERS
     raise ValueError(f"cannot guess the names of {n_markers} markers (only 55 or 53); pass names=")
-
-
-def marker_group(name: str) -> str:
-    """The Figure 1 group of a marker: ``"eyes"``, ``"lower"``, ``"upper"`` or ``"other"``."""
-    return _GROUP_OF.get(canonical_name(name), "other")
-
-
-def marker_colours(names: Sequence[str]) -> list[str]:
-    """One colour per marker name, by Figure 1 group (grey for markers in no group)."""
-    return [FIGURE1_COLOURS.get(marker_group(n), OTHER_COLOUR) for n in names]
 
 
 def _group_colour(group: str) -> str:

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..markers import marker_colours
 from .scene import _check_background, _check_size
 
 if TYPE_CHECKING:
@@ -51,8 +52,6 @@ def render_markers(
     :func:`marker_bounds`) so a sequence keeps one scale. Returns (h, w, 3) uint8.
     """
     from matplotlib.colors import to_rgb
-
-    from ..plotting import marker_colours
 
     pts = np.asarray(xyz, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3:
