@@ -15,7 +15,7 @@ Execution runs each notebook top to bottom in a fresh kernel with the working
 folder set to the notebook's own, keeps the outputs, drops per-cell timing
 metadata (so diffs show only real changes), and fails on any error output.
 It notes in the notebook's metadata the machine it ran on
-(:func:`retarget_lib.store.machine_line`). The RNN results a chapter shows
+(:func:`retarget_lib.provenance.machine_line`). The RNN results a chapter shows
 come from the results store (``results/``), so they are the same on every
 machine; what a chapter computes itself in float32 can still differ in the
 last digits on another kind of CPU, and ``--elsewhere`` names the chapters
@@ -53,9 +53,9 @@ RNN_CALLS = ("experiments.cross_validate", "experiments.final_retargeter", "thes
 
 
 SECOND_LANE = ("retarget",)
-"""Chapters without RNN results that the test command's second nbval lane runs, after those
-with them and as another machine would, so that its two lanes take about as long (the first
-lane took 217 s and the second 141 s before ``retarget``, 34 s, moved)."""
+"""Chapters without RNN results that the test command's second nbval lane runs, with those
+that have them and as another machine would, so that its two lanes take about as long
+(``python scripts/chapter_times.py`` after a run shows each chapter's seconds)."""
 
 
 def lane(path: Path) -> int:
@@ -70,10 +70,10 @@ def shows_rnn_results(path: Path) -> bool:
 
 
 def machine() -> str:
-    """This machine in one line (:func:`retarget_lib.store.machine_line`)."""
-    from retarget_lib import store
+    """This machine in one line (:func:`retarget_lib.provenance.machine_line`)."""
+    from retarget_lib import provenance
 
-    return store.machine_line()
+    return provenance.machine_line()
 
 
 def toc_chapters() -> list[Path]:

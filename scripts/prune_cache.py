@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 
-from retarget_lib import experiments, store
+from retarget_lib import cache, experiments
 
 
 def main() -> None:
@@ -32,9 +32,9 @@ def main() -> None:
     args = parser.parse_args()
     sizes = experiments.prune_cache(keep_days=args.keep_days, dry_run=args.dry_run)
     for path in sizes:
-        print(path.relative_to(store.cache_dir()))
+        print(path.relative_to(cache.cache_dir()))
     verb = "would free" if args.dry_run else "freed"
-    print(f"{len(sizes)} entries in {store.cache_dir()}: {verb} {sum(sizes.values()) / 1e6:.1f} MB")
+    print(f"{len(sizes)} entries in {cache.cache_dir()}: {verb} {sum(sizes.values()) / 1e6:.1f} MB")
 
 
 if __name__ == "__main__":

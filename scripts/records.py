@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from retarget_lib import store
+from retarget_lib import provenance, store
 from retarget_lib.experiments import describe
 from retarget_lib.rnn import RNNConfig
 
@@ -36,7 +36,7 @@ def summary(record: dict) -> list[str]:
         made.get("chapter") or "-",
         "; ".join([describe(RNNConfig.from_dict(key["config"])), *extra]),
         key["profile"]["name"],
-        store.machine_line(made["machine"]),
+        provenance.machine_line(made["machine"]),
         f"{made['wall_s']:.0f} s",
         f"{total:,.0f}",
     ]

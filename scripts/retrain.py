@@ -28,7 +28,7 @@ import sys
 import time
 from pathlib import Path
 
-from retarget_lib import experiments, store
+from retarget_lib import experiments, provenance, store
 from retarget_lib.rnn import RNNConfig
 
 TOLERANCE = 0.02
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     for path, err in broken:
         print(f"FAIL {path}: {err}")
     run = experiments.book_data()
-    print(f"retraining on {store.machine_line()}")
+    print(f"retraining on {provenance.machine_line()}")
     print("| record | chapter | kind | configuration | stored | retrained | largest difference "
           "| packages since |\n|:--|:--|:--|:--|--:|--:|--:|:--|")  # fmt: skip
     rows, stale = [], []
@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         worst = max(abs(a - s) / abs(s) for s, a in zip(stored, again, strict=True))
         rows.append({"record": path.stem, "chapter": chapter, "stored": stored, "again": again,
                      "difference": worst, "kind": record["kind"]})  # fmt: skip
-        moved = store.package_changes(record["provenance"])
+        moved = provenance.package_changes(record["provenance"])
         print(f"| {path.stem[:12]} | {chapter} | {record['kind']} | {config} | "
               f"{sum(stored):,.1f} | {sum(again):,.1f} | {100 * worst:.3f} % | {moved or '='} |",
               flush=True)  # fmt: skip
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     seconds = time.perf_counter() - t0
     if args.json:
-        args.json.write_text(json.dumps({"machine": store.machine(), "rows": rows}, indent=1))
+        args.json.write_text(json.dumps({"machine": provenance.machine(), "rows": rows}, indent=1))
     largest = max((r["difference"] for r in rows), default=0.0)
     print(f"{len(rows)} records retrained in {seconds:.0f} s; largest difference "
           f"{100 * largest:.3f} %")  # fmt: skip

@@ -204,7 +204,7 @@ def test_another_machine_changes_every_choice_that_rounds_differently():
 
 
 def _record(tmp_path, monkeypatch, chapter: str, wall_s: float, total: float) -> Path:
-    from retarget_lib import experiments, store
+    from retarget_lib import experiments, provenance, store
 
     monkeypatch.setenv("RETARGET_CHAPTER", chapter)
     cfg = experiments.profile("book").scale(
@@ -213,7 +213,7 @@ def _record(tmp_path, monkeypatch, chapter: str, wall_s: float, total: float) ->
     key = experiments.result_key("cross-validation", cfg, experiments.profile("book"), 0, False, 11, "d")  # fmt: skip
     fold = dict.fromkeys(("eyes", "brows", "mouth", "total"), total / 5)
     path = store.put("cross-validation", key, {"folds": [fold] * 5}, wall_s=wall_s)
-    store.machine.cache_clear()
+    provenance.machine.cache_clear()
     return path
 
 

@@ -679,7 +679,7 @@ def test_prune_cache_deletes_what_no_code_reads_once_unused(tmp_path, monkeypatc
 
 
 def test_the_book_corpus_is_stored_and_rebuilt_when_its_files_change(tmp_path, monkeypatch):
-    from retarget_lib import corpus, store
+    from retarget_lib import cache, corpus
 
     run = _run_data()
     path = tmp_path / "corpus.npz"
@@ -699,11 +699,11 @@ def test_the_book_corpus_is_stored_and_rebuilt_when_its_files_change(tmp_path, m
     (session / "Session1").mkdir(parents=True)
     take = session / "Session1" / "take.txt"
     take.write_text("1 2 3")
-    before = store.files_key(session)
-    assert store.files_key(session) == before
+    before = cache.files_key(session)
+    assert cache.files_key(session) == before
     take.write_text("1 2 4")
     os.utime(take, ns=(1, 1))  # same size, other time: a new key
-    assert store.files_key(session) != before
+    assert cache.files_key(session) != before
 
 
 def test_the_forget_gate_starts_with_a_bias_of_one():

@@ -13,68 +13,68 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from retarget_lib import store
+from retarget_lib import cache, provenance, store
 
 
 def test_digest_follows_content_dtype_and_shape():
     a = np.arange(6, dtype=np.float64)
-    assert store.digest(a) == store.digest(a.copy()) and len(store.digest(a)) == 16
-    assert store.digest(a) != store.digest(a.astype(np.float32))
-    assert store.digest(a) != store.digest(a.reshape(2, 3))
-    assert store.digest("ab", "c") != store.digest("a", "bc")  # parts are delimited
+    assert cache.digest(a) == cache.digest(a.copy()) and len(cache.digest(a)) == 16
+    assert cache.digest(a) != cache.digest(a.astype(np.float32))
+    assert cache.digest(a) != cache.digest(a.reshape(2, 3))
+    assert cache.digest("ab", "c") != cache.digest("a", "bc")  # parts are delimited
 
 
 def test_a_fingerprint_covers_every_module_that_is_imported_even_lazily():
-    closure = store.module_closure("data")
+    closure = cache.module_closure("data")
     # data.book_rig imports characters inside a function: a real session's rig needs it
     assert {"data", "iemocap", "rig", "clean", "synth", "characters", "characters._face"} <= set(
         closure
     )
     assert "plotting" not in closure and "experiments" not in closure
-    assert "rnn" in store.module_closure("rnn.model")  # a package's __init__ with its modules
+    assert "rnn" in cache.module_closure("rnn.model")  # a package's __init__ with its modules
     with pytest.raises(ValueError, match=r"no module retarget_lib\.nothing"):
-        store.module_closure("nothing")
+        cache.module_closure("nothing")
 
 
 def test_a_source_fingerprint_changes_with_a_module_it_covers_only(tmp_path, monkeypatch):
     package = tmp_path / "retarget_lib"
-    shutil.copytree(store.PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(store, "PACKAGE", package)
-    for cached in (store.module_closure, store.source_fingerprint):
+    shutil.copytree(cache.PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(cache, "PACKAGE", package)
+    for cached in (cache.module_closure, cache.source_fingerprint):
         cached.cache_clear()
     try:
-        before = store.source_fingerprint("data", "protocol")
+        before = cache.source_fingerprint("data", "protocol")
         (package / "plotting.py").write_text("# not read by the corpus\n")
-        assert store.source_fingerprint.__wrapped__("data", "protocol") == before
+        assert cache.source_fingerprint.__wrapped__("data", "protocol") == before
         face = package / "characters" / "__init__.py"
         face.write_text(face.read_text() + "\n# a comment\n")
-        assert store.source_fingerprint.__wrapped__("data", "protocol") != before
+        assert cache.source_fingerprint.__wrapped__("data", "protocol") != before
     finally:
-        for cached in (store.module_closure, store.source_fingerprint):
+        for cached in (cache.module_closure, cache.source_fingerprint):
             cached.cache_clear()
 
 
 def test_derived_data_are_keyed_by_packages_and_blas_kernel_too(monkeypatch):
-    versions = store.package_versions()
+    versions = cache.package_versions()
     assert set(versions) == {"numpy", "scipy", "torch", "trimesh"}
     assert versions["numpy"] == np.__version__
-    base = store.derived_fingerprint.__wrapped__("rig")
-    assert base == store.derived_fingerprint.__wrapped__("rig") != store.source_fingerprint("rig")
+    base = cache.derived_fingerprint.__wrapped__("rig")
+    assert base == cache.derived_fingerprint.__wrapped__("rig") != cache.source_fingerprint("rig")
     monkeypatch.setenv("OPENBLAS_CORETYPE", "Prescott")
-    assert store.derived_fingerprint.__wrapped__("rig") != base
+    assert cache.derived_fingerprint.__wrapped__("rig") != base
     monkeypatch.delenv("OPENBLAS_CORETYPE")
-    monkeypatch.setattr(store, "package_versions", lambda: {**versions, "scipy": "0.1"})
-    assert store.derived_fingerprint.__wrapped__("rig") != base
+    monkeypatch.setattr(cache, "package_versions", lambda: {**versions, "scipy": "0.1"})
+    assert cache.derived_fingerprint.__wrapped__("rig") != base
 
 
 def test_package_changes_name_what_moved_since_a_record():
-    now = store.package_versions()
-    assert store.package_changes({"packages": dict(now)}) == ""
+    now = cache.package_versions()
+    assert provenance.package_changes({"packages": dict(now)}) == ""
     then = {**now, "numpy": "1.0", "trimesh": "2.0"}
-    assert store.package_changes({"packages": then}) == (
+    assert provenance.package_changes({"packages": then}) == (
         f"numpy 1.0 -> {now['numpy']}, trimesh 2.0 -> {now['trimesh']}"
     )
-    assert store.package_changes({}) == "recorded without package versions"
+    assert provenance.package_changes({}) == "recorded without package versions"
 
 
 def _key(n: int = 1) -> dict:
@@ -90,8 +90,8 @@ def test_records_round_trip_through_the_cache_or_the_store(tmp_path, monkeypatch
     record, found = store.find("cross-validation", _key())
     assert found == path and record["result"] == {"total": 3.0}
     made = record["provenance"]
-    assert made["wall_s"] == 2.5 and made["machine"] == store.machine()
-    assert made["packages"] == store.package_versions()
+    assert made["wall_s"] == 2.5 and made["machine"] == provenance.machine()
+    assert made["packages"] == cache.package_versions()
     assert set(made["machine"]) == {"cpu", "vector", "threads", "torch", "mkl", "kernel"}
     assert store.find("cross-validation", _key(2)) is None  # another key
     assert store.find("network", _key()) is None  # another kind
@@ -169,7 +169,7 @@ def test_pruning_keeps_what_another_checkout_used_lately(tmp_path, monkeypatch):
 def test_the_store_defaults_to_the_checkout_and_nothing_when_installed(monkeypatch, tmp_path):
     monkeypatch.delenv("RETARGET_RESULTS")
     assert store.results_dir() == Path(__file__).resolve().parent.parent / "results"
-    monkeypatch.setattr(store, "_CHECKOUT", tmp_path)  # an installed package: no checkout
+    monkeypatch.setattr(store, "CHECKOUT", tmp_path)  # an installed package: no checkout
     assert store.results_dir() is None
     assert not store.recording()
     monkeypatch.setenv("RETARGET_RECORD", "1")

@@ -406,12 +406,12 @@ def test_load_calibration_returns_each_pose(tmp_path):
 
 
 def test_generator_fingerprint_covers_the_generator_and_all_it_imports():
-    from retarget_lib import store
+    from retarget_lib import cache
 
     before = synth.generator_fingerprint()
     assert before == synth.generator_fingerprint() and len(before) == 10
-    assert before == store.derived_fingerprint("synth")[:10]
-    covered = store.module_closure("synth")
+    assert before == cache.derived_fingerprint("synth")[:10]
+    covered = cache.module_closure("synth")
     assert {"synth", "iemocap", "markers"} <= set(covered)  # the file writer and the layout
 
 

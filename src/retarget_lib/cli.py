@@ -320,8 +320,8 @@ def _write(
     elif suffix == ".glb":
         write_glb(out, _character(args, names), weights, fps)
     else:
+        from .cache import written_atomically
         from .render import render_sequence, write_mp4
-        from .store import written_atomically
 
         step = max(1, round(fps / args.video_fps))
         frames = render_sequence(_character(args, names), weights[::step], (args.size, args.size),

@@ -3,7 +3,7 @@
 Reading, cleaning and solving the session takes about 9 s, which every
 chapter would pay again, so :func:`book_data` keeps the result in the local
 cache (``corpus/corpus-v<format>-<code>-<files>.npz``). ``<code>`` is the
-:func:`~retarget_lib.store.source_fingerprint` of the modules that read,
+:func:`~retarget_lib.cache.derived_fingerprint` of the modules that read,
 clean and solve it (:data:`BUILT_BY` and everything they import), ``<files>``
 a key of the session's files (names, sizes and times): editing either
 builds it anew.
@@ -25,7 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
-from . import data, protocol, store
+from . import data, protocol
+from .cache import (
+    cache_dir,
+    content_fingerprint,
+    derived_fingerprint,
+    digest,
+    files_key,
+    touch,
+    written_atomically,
+)
 from .iemocap import Session
 from .rig import Rig
 
@@ -48,7 +57,7 @@ class RunData:
         return cls(
             corpus,
             rig,
-            store.digest(
+            digest(
                 corpus.frames, corpus.weights, corpus.labels.astype("U10"), corpus.dialog,
                 rig.neutral, rig.deltas,
             ),
@@ -68,14 +77,14 @@ def session_files(session: Session) -> list[Path]:
 def book_data() -> RunData:
     """The book's session (:mod:`retarget_lib.data`), cleaned and solved: once per process, kept on disk."""
     root = data.session_root()
-    path = store.cache_dir("corpus") / f"{_prefix()}{store.files_key(root)}.npz"
+    path = cache_dir("corpus") / f"{_prefix()}{files_key(root)}.npz"
     stored = read(path)
     if stored is not None:
-        store.touch(path)
+        touch(path)
         return stored
     session = data.book_session()
     rig = data.book_rig(session)
-    fingerprint = store.content_fingerprint(root, session_files(session))
+    fingerprint = content_fingerprint(root, session_files(session))
     run = RunData(protocol.Corpus.from_session(session, rig), rig, fingerprint)
     write(path, run)
     return run
@@ -83,7 +92,7 @@ def book_data() -> RunData:
 
 def _prefix() -> str:
     """The start of the names of the corpora this code builds: format and code fingerprint."""
-    return f"corpus-v{_FORMAT}-{store.derived_fingerprint(*BUILT_BY)}-"
+    return f"corpus-v{_FORMAT}-{derived_fingerprint(*BUILT_BY)}-"
 
 
 def current_name(path: Path) -> bool:
@@ -94,7 +103,7 @@ def current_name(path: Path) -> bool:
 def write(path: Path, run: RunData) -> None:
     """Store ``run`` as an ``.npz`` at ``path`` (atomically)."""
     c = run.corpus
-    with store.written_atomically(path) as tmp, tmp.open("wb") as f:
+    with written_atomically(path) as tmp, tmp.open("wb") as f:
         np.savez(
             f, frames=c.frames, weights=c.weights, labels=c.labels.astype(str), dialog=c.dialog,
             names=np.array(c.names, dtype=str), fps=c.fps, neutral=run.rig.neutral,

@@ -50,7 +50,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from . import corpus, cost, protocol, store, synth
+from . import cache, corpus, cost, protocol, store, synth
 from .corpus import RunData, book_data
 from .markers import BLENDSHAPES
 from .profiles import (
@@ -470,14 +470,14 @@ class FinalModel:
     def _tests(self) -> dict[str, str]:
         corpus = self._book.corpus
         return {
-            store.digest(corpus.frames[t.index]): e
+            cache.digest(corpus.frames[t.index]): e
             for e, t in protocol.split(corpus, seed=0).tests.items()
         }
 
     def predict(self, frames: np.ndarray) -> np.ndarray:
         """Raw weights ``(T, 14)`` for ``frames``: the recorded ones for a test sequence, else the network's."""
         frames = np.asarray(frames, dtype=np.float64)
-        expression = self._tests.get(store.digest(frames))
+        expression = self._tests.get(cache.digest(frames))
         if expression is not None:
             return self.outputs[expression].copy()
         return self.retargeter.predict(frames)
@@ -555,7 +555,7 @@ def final_retargeter(
     prof, cfg, frames_per_window = _prepare(config, profile_name, scale, window, "final_retargeter")
     book = run_data or book_data()
     key = result_key("network", cfg, prof, seed, False, frames_per_window, book.fingerprint)
-    weights = store.cache_dir("networks") / f"{store.record_id('network', key)}.npz"
+    weights = cache.cache_dir("networks") / f"{store.record_id('network', key)}.npz"
 
     def train() -> tuple[RNNRetargeter, float]:
         keep_freed_memory()
@@ -567,14 +567,14 @@ def final_retargeter(
         )  # fmt: skip
         train_s = time.perf_counter() - t0
         if use_cache:
-            with store.written_atomically(weights) as tmp:
+            with cache.written_atomically(weights) as tmp:
                 model.save(tmp)
         return model, train_s
 
     def network() -> RNNRetargeter:
         if use_cache and weights.is_file():
             try:
-                store.touch(weights)
+                cache.touch(weights)
                 return RNNRetargeter.load(weights, device=device)
             except ValueError as err:
                 store.warn_unusable(err)
@@ -675,7 +675,7 @@ def prune_cache(*, keep_days: float = 14.0, dry_run: bool = False) -> dict[Path,
     from .rnn import kernel
 
     def network(path: Path) -> bool:  # weights: kept while this code reads their record
-        places = [store.cache_dir(), store.results_dir()]
+        places = [cache.cache_dir(), store.results_dir()]
         return any(p and _current_record(p / "records" / f"{path.stem}.json") for p in places)
 
     current = {

@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .cache import written_atomically
 from .characters import Character, check_weights, unity_weights
 from .iemocap import Mocap
 from .markers import BLENDSHAPES
-from .store import written_atomically
 
 SCALES = ("unity", "unit")
 """CSV weight scales: ``unity`` is 0-100, ``unit`` is 0-1."""

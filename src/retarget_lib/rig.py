@@ -170,7 +170,7 @@ def write_rig(path: str | Path, rig: Rig, about: Mapping[str, object] | None = N
     The file holds ``neutral`` ``(53, 3)``, ``deltas`` ``(K, 53, 3)`` (mm),
     ``names`` and ``about`` (JSON text); it is written whole or not at all.
     """
-    from .store import written_atomically
+    from .cache import written_atomically
 
     path = Path(path)
     with written_atomically(path) as tmp, tmp.open("wb") as f:

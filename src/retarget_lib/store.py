@@ -1,16 +1,12 @@
-"""What the library keeps on disk: the results store, the local cache, and their fingerprints.
+"""The results store: the records of what the chapters show, and pruning of the local cache.
 
-Two places hold files, with the same layout:
-
-* **the results store** (``results/`` of a checkout, or ``RETARGET_RESULTS``):
-  the cross-validation records and the records of trained networks that the
-  book's chapters read, kept in the repository as data (JSON records and
-  ``.npz`` arrays, nothing that unpickles code). The chapters read it and train only on a
-  miss. It is written only when ``RETARGET_RECORD=1`` (``bash
-  scripts/execute.sh --record`` sets it).
-* **the local cache** (``RETARGET_CACHE``, default ``~/.cache/retarget_lib``):
-  what a miss trained, the synthetic session, the cleaned and solved corpus
-  and the compiled LSTM kernels, each in a folder of its own (:func:`cache_dir`).
+**The results store** (``results/`` of a checkout, or ``RETARGET_RESULTS``)
+holds the cross-validation records and the records of trained networks that
+the book's chapters read, kept in the repository as data (JSON records and
+``.npz`` arrays, nothing that unpickles code). The chapters read it and train
+only on a miss; what a miss trains is kept in the local cache
+(:mod:`retarget_lib.cache`), in the same layout. The store is written only
+when ``RETARGET_RECORD=1`` (``bash scripts/execute.sh --record`` sets it).
 
 **Records.** A record is one JSON file ``records/<id>.json`` of fields
 ``schema``, ``kind``, ``key``, ``result`` and ``provenance``. Its ``id`` is a
@@ -21,55 +17,38 @@ commenting code keeps every record. A record's arrays (a network's outputs)
 lie beside it in ``arrays/<id>.npz``. :func:`find` validates what it reads and treats a
 corrupt, truncated or foreign record as a miss, with a warning naming the
 file and the field; :func:`put` writes atomically and notes the provenance
-(:func:`provenance`: commit, date, wall time, the machine and the versions of
-numpy, scipy, torch and trimesh).
-
-**Fingerprints.** :func:`digest` hashes bytes, text and arrays;
-:func:`source_fingerprint` hashes the sources of some of the package's
-modules together with every package module they import, found by reading
-their ``import`` statements (:func:`module_closure`), so what a fingerprint
-covers is derived from the code, not listed by hand. Cached derived data
-(the synthetic session, the corpus) are keyed by :func:`derived_fingerprint`:
-the source fingerprint, the versions of the packages that compute them and
-the BLAS kernel;
-results are keyed by explicit versions, because a result must survive a
-refactor.
+(:func:`retarget_lib.provenance.provenance`: commit, date, wall time, the
+machine and the versions of numpy, scipy, torch and trimesh).
 
 **Pruning.** :func:`prune` deletes cache entries that no current code reads
 and that nobody used for ``keep_days`` days; reading an entry marks its use
-(:func:`touch`), so two checkouts of different commits sharing one cache do
-not delete each other's files.
+(:func:`retarget_lib.cache.touch`), so two checkouts of different commits
+sharing one cache do not delete each other's files.
 """
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import json
 import os
-import platform
 import shutil
-import subprocess
-import tempfile
 import time
 import warnings
 import zipfile
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
-from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-ENV_CACHE = "RETARGET_CACHE"
+from .cache import CHECKOUT, cache_dir, touch, written_atomically
+from .provenance import provenance
+
 ENV_RESULTS = "RETARGET_RESULTS"
 ENV_RECORD = "RETARGET_RECORD"
 SCHEMA = 1
 """The layout of a record file; a record of another schema is not read."""
 KINDS = ("cross-validation", "network")
-PACKAGE = Path(__file__).resolve().parent
-_CHECKOUT = PACKAGE.parent.parent  # src/retarget_lib -> the checkout, in an editable install
 
 
 class RecordError(ValueError):
@@ -83,270 +62,18 @@ class StoreMissWarning(UserWarning):
 # ------------------------------------------------------------------ places
 
 
-def cache_dir(*parts: str) -> Path:
-    """A folder of the local cache: ``RETARGET_CACHE`` (default ``~/.cache/retarget_lib``) / parts."""
-    given = os.environ.get(ENV_CACHE)
-    root = Path(given).expanduser() if given else Path.home() / ".cache" / "retarget_lib"
-    return root.joinpath(*parts)
-
-
 def results_dir() -> Path | None:
     """The results store: ``RETARGET_RESULTS``, else ``results/`` of this checkout; None if neither."""
     given = os.environ.get(ENV_RESULTS)
     if given:
         return Path(given).expanduser()
-    here = _CHECKOUT / "results"
-    return here if (_CHECKOUT / "pyproject.toml").is_file() else None
+    here = CHECKOUT / "results"
+    return here if (CHECKOUT / "pyproject.toml").is_file() else None
 
 
 def recording() -> bool:
     """Whether new records go into the results store (``RETARGET_RECORD=1``) rather than the cache."""
     return os.environ.get(ENV_RECORD, "") not in ("", "0")
-
-
-# ------------------------------------------------------------ fingerprints
-
-
-def digest(*parts: bytes | str | np.ndarray) -> str:
-    """A 16-hex-digit SHA-256 of ``parts`` (arrays by dtype, shape and bytes)."""
-    h = hashlib.sha256()
-    for part in parts:
-        if isinstance(part, np.ndarray):
-            h.update(f"{part.dtype.str}{part.shape}".encode())
-            h.update(np.ascontiguousarray(part).tobytes())
-        else:
-            h.update(part.encode() if isinstance(part, str) else part)
-        h.update(b"\0")
-    return h.hexdigest()[:16]
-
-
-def _module_file(name: str) -> Path | None:
-    """The source of package module ``name`` (``"rnn.model"``), or None if there is none."""
-    base = PACKAGE.joinpath(*name.split("."))
-    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
-        if candidate.is_file():
-            return candidate
-    return None
-
-
-def _imports(name: str, path: Path) -> set[str]:
-    """The package modules that module ``name`` (file ``path``) imports, anywhere in it."""
-    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
-    found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.ImportFrom):
-            module = node.module.split(".") if node.module else []
-            if node.level:
-                stem = package[: len(package) - node.level + 1] + module
-            elif module and module[0] == PACKAGE.name:
-                stem = module[1:]
-            else:
-                continue
-            if stem:
-                found.add(".".join(stem))
-            found.update(".".join([*stem, alias.name]) for alias in node.names)
-        elif isinstance(node, ast.Import):
-            for alias in node.names:
-                parts = alias.name.split(".")
-                if parts[0] == PACKAGE.name and len(parts) > 1:
-                    found.add(".".join(parts[1:]))
-    return {m for m in found if _module_file(m) is not None}
-
-
-@cache
-def module_closure(*modules: str) -> tuple[str, ...]:
-    """``modules`` and every package module they import, directly or not, sorted.
-
-    Names are relative to the package (``"synth"``, ``"rnn.model"``); imports
-    inside functions count too, so a module loaded lazily is covered.
-    A package's ``__init__`` is included with any of its modules.
-    """
-    missing = [m for m in modules if _module_file(m) is None]
-    if missing:
-        raise ValueError(f"module_closure: no module {PACKAGE.name}.{missing[0]}")
-    todo, seen = list(modules), set()
-    while todo:
-        name = todo.pop()
-        path = _module_file(name)
-        if name in seen or path is None:  # imports and parents are filtered to files already
-            continue
-        seen.add(name)
-        todo.extend(_imports(name, path))
-        parts = name.split(".")
-        todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))  # parent packages
-    return tuple(sorted(seen))
-
-
-@cache
-def source_fingerprint(*modules: str) -> str:
-    """A hash of the sources of :func:`module_closure` of ``modules`` (and C files beside them)."""
-    parts: list[str | bytes] = []
-    for name in module_closure(*modules):
-        path = _module_file(name)
-        assert path is not None  # module_closure keeps only modules with a file
-        parts += [name, path.read_bytes()]
-        if path.name == "__init__.py":
-            for c_file in sorted(path.parent.glob("*.c")):
-                parts += [c_file.name, c_file.read_bytes()]
-    return digest(*parts)
-
-
-COMPUTING_PACKAGES = ("numpy", "scipy", "torch", "trimesh")
-"""The packages whose arithmetic the cached data and the records depend on."""
-
-
-@cache
-def package_versions() -> dict[str, str]:
-    """The installed versions of :data:`COMPUTING_PACKAGES` (``{"numpy": "2.4.6", ...}``)."""
-    from importlib.metadata import version
-
-    return {name: version(name) for name in COMPUTING_PACKAGES}
-
-
-def package_changes(recorded: Mapping[str, Any]) -> str:
-    """How this machine's :func:`package_versions` differ from ``recorded`` (a record's provenance).
-
-    ``""`` when they agree, ``"numpy 2.3.5 -> 2.4.6"`` and so on when not, and
-    a sentence when the record names no versions (it predates that field).
-    """
-    then = recorded.get("packages")
-    if not isinstance(then, Mapping):
-        return "recorded without package versions"
-    now = package_versions()
-    return ", ".join(
-        f"{name} {then.get(name, '?')} -> {now[name]}"
-        for name in COMPUTING_PACKAGES
-        if then.get(name) != now[name]
-    )
-
-
-@cache
-def derived_fingerprint(*modules: str) -> str:
-    """What names derived data in the cache: every input of its computation but the data.
-
-    That is the code (:func:`source_fingerprint` of ``modules``), the versions
-    of the packages that compute it (:func:`package_versions`) and the BLAS
-    kernel that OpenBLAS was told to use (``OPENBLAS_CORETYPE``; the same
-    machine computes in another order under another one).
-    """
-    blas = os.environ.get("OPENBLAS_CORETYPE", "")
-    return digest(source_fingerprint(*modules), json.dumps(package_versions()), blas)
-
-
-def files_key(root: Path) -> str:
-    """A hash of the names, sizes and modification times of every file under ``root``."""
-    parts: list[str | bytes] = [str(root.resolve())]
-    for path in sorted(p for p in root.rglob("*") if p.is_file()):
-        stat = path.stat()
-        parts.append(f"{path.relative_to(root).as_posix()}:{stat.st_size}:{stat.st_mtime_ns}")
-    return digest(*parts)
-
-
-def content_fingerprint(root: Path, paths: list[Path]) -> str:
-    """A hash of the bytes of ``paths`` (named relative to ``root``), in sorted order."""
-    h = hashlib.sha256()
-    for path in sorted(paths):
-        h.update(path.relative_to(root).as_posix().encode() + b"\0")
-        with path.open("rb") as f:
-            while chunk := f.read(1 << 22):
-                h.update(chunk)
-    return h.hexdigest()[:16]
-
-
-# ------------------------------------------------------------------ writes
-
-
-@contextmanager
-def written_atomically(path: Path) -> Iterator[Path]:
-    """A temporary file beside ``path`` for the block to write; then renamed onto ``path``.
-
-    The rename is atomic, so a reader never sees half a file; a run killed
-    mid-write leaves only a ``.tmp`` file, which :func:`prune` removes.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(name, 0o666 & ~umask)  # what open() would have given the file, not mkstemp's 0600
-    try:
-        yield Path(name)
-        os.replace(name, path)
-    finally:
-        Path(name).unlink(missing_ok=True)
-
-
-def touch(path: Path) -> None:
-    """Mark ``path`` as used now (its modification time), so :func:`prune` keeps it."""
-    try:
-        os.utime(path)
-    except OSError:  # a read-only store or cache: nothing to mark
-        pass
-
-
-# ----------------------------------------------------------------- machine
-
-
-@cache
-def machine() -> dict[str, Any]:
-    """What decides the rounding of float32 training here: CPU, vector instructions, threads, libraries."""
-    import torch
-
-    from .rnn import kernel
-
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-        cpu = next(ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        cpu = platform.processor() or platform.machine()
-    config = torch.__config__.show()
-    mkl = next(
-        (ln.split("Version", 1)[1].split()[0].removesuffix("-Product")
-         for ln in config.splitlines() if "Math Kernel Library" in ln and "Version" in ln),
-        "none",
-    )  # fmt: skip
-    return {
-        "cpu": cpu,
-        "vector": torch.backends.cpu.get_cpu_capability(),
-        "threads": torch.get_num_threads(),
-        "torch": torch.__version__,
-        "mkl": mkl,
-        "kernel": kernel.name(),
-    }
-
-
-def machine_line(m: Mapping[str, Any] | None = None) -> str:
-    """``m`` (default: this machine) in one line: CPU, vector level, threads, kernel."""
-    m = machine() if m is None else m
-    return f"{m['cpu']}, {m['vector']}, {m['threads']} threads, kernel {m['kernel']}"
-
-
-def _commit() -> str:
-    """The checkout's commit (with ``+changes`` when its tracked files differ), or ``unknown``."""
-    try:
-        head = subprocess.run(
-            ["git", "-C", str(_CHECKOUT), "rev-parse", "HEAD"],
-            capture_output=True, text=True, check=True, timeout=10,
-        ).stdout.strip()  # fmt: skip
-        dirty = subprocess.run(
-            ["git", "-C", str(_CHECKOUT), "diff", "--quiet", "HEAD", "--", "src"],
-            capture_output=True, timeout=10,
-        ).returncode  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return head + ("+changes" if dirty else "")
-
-
-def provenance(wall_s: float) -> dict[str, Any]:
-    """Where and when a record was made: commit, date, wall time, machine, packages, chapter."""
-    return {
-        "commit": _commit(),
-        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "wall_s": wall_s,
-        "machine": machine(),
-        "packages": package_versions(),
-        "chapter": os.environ.get("RETARGET_CHAPTER", ""),
-    }
 
 
 # ----------------------------------------------------------------- records

@@ -12,7 +12,7 @@ not vectorised everywhere.
 The C file is compiled at first use with the system's C compiler (``CC``,
 else ``cc``), vectorised for this CPU and threaded with OpenMP where the
 compiler can, into the ``kernels`` folder of the local cache
-(:func:`retarget_lib.store.cache_dir`; ``RETARGET_KERNELS`` elsewhere),
+(:func:`retarget_lib.cache.cache_dir`; ``RETARGET_KERNELS`` elsewhere),
 under a name that hashes the source, the flags, the compiler and the CPU, so a stale or foreign build is never loaded. ``scripts/setup.sh``
 installs Debian's gcc where no compiler is found. Without one, or with
 ``RETARGET_KERNEL=torch``, every step runs as torch operations: the same
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import torch
 
-from .. import store
+from ..cache import cache_dir, digest
 
 ENV_KERNEL = "RETARGET_KERNEL"
 ENV_DIR = "RETARGET_KERNELS"
@@ -103,7 +103,7 @@ def _cpu() -> str:
 def kernel_dir() -> Path:
     """Where compiled kernels are kept: ``RETARGET_KERNELS``, else the cache's ``kernels`` folder."""
     given = os.environ.get(ENV_DIR)
-    return Path(given).expanduser() if given else store.cache_dir("kernels")
+    return Path(given).expanduser() if given else cache_dir("kernels")
 
 
 def _targets(compiler: str, folder: Path) -> list[Path]:
@@ -112,7 +112,7 @@ def _targets(compiler: str, folder: Path) -> list[Path]:
     source = SOURCE.read_bytes()
     names = []
     for flags, link in _ATTEMPTS:
-        key = store.digest(source, " ".join(flags + link), version, _cpu(), platform.machine())
+        key = digest(source, " ".join(flags + link), version, _cpu(), platform.machine())
         names.append(folder / f"lstm_cell-{key}.so")
     return names
 

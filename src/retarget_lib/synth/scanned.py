@@ -150,10 +150,10 @@ class ScannedSession:
 
 def name_prefix() -> str:
     """The start of the names of the scanned sessions this code writes (format, code, model)."""
-    from .. import store
+    from .. import cache
 
-    code = store.derived_fingerprint(__name__.split(".", 1)[1])[:10]
-    model = store.digest(facekit.ASSET.read_bytes())[:8]
+    code = cache.derived_fingerprint(__name__.split(".", 1)[1])[:10]
+    model = cache.digest(facekit.ASSET.read_bytes())[:8]
     return f"scan-v{SCANNED_FORMAT_VERSION}-{code}-{model}-"
 
 

@@ -248,9 +248,9 @@ def generator_fingerprint() -> str:
     one that forgot to bump :data:`SYNTH_FORMAT_VERSION`, builds a new session
     instead of reading a stale one.
     """
-    from .. import store
+    from .. import cache
 
-    return store.derived_fingerprint(__name__.split(".", 1)[1])[:10]
+    return cache.derived_fingerprint(__name__.split(".", 1)[1])[:10]
 
 
 def session_name(seed: int = DEFAULT_SEED) -> str:
@@ -262,7 +262,7 @@ def default_session(seed: int = DEFAULT_SEED) -> Path:
     """The root of the book's default session, generated (about 20 s) on first use.
 
     It lies in the ``synth`` folder of the local cache
-    (:func:`retarget_lib.store.cache_dir`), named by :func:`session_name`,
+    (:func:`retarget_lib.cache.cache_dir`), named by :func:`session_name`,
     written by :func:`cached_session`. Sessions
     of other generators are left alone (another checkout may use them);
     ``scripts/prune_cache.py`` deletes those unused for a while.
@@ -277,11 +277,11 @@ def cached_session(name: str, generate: Callable[[Path], object]) -> Path:
     then renamed into place, so an interrupted run never leaves a
     half-written session behind.
     """
-    from .. import store
+    from .. import cache
 
-    final = store.cache_dir("synth") / name
+    final = cache.cache_dir("synth") / name
     if final.is_dir():
-        store.touch(final)
+        cache.touch(final)
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
