@@ -16,7 +16,8 @@
 # kernels, trained networks) is built in this run, into a cache of its own that
 # starts empty (_build/test-cache, as RETARGET_CACHE): only the committed results
 # store and downloaded packages carry over, so a warm machine sees what a fresh
-# clone sees. Each stage prints its wall time; any failure stops the run.
+# clone sees; and the run fails if it changed a stored chapter or record. Each
+# stage prints its wall time; any failure stops the run.
 #
 #   bash scripts/test.sh --quick   the development loop, not a substitute for the
 #      whole command: ruff, mypy, the unit tests not marked slow (each under a
@@ -73,6 +74,10 @@ if [ "$QUICK" -eq 1 ]; then
     echo "quick checks passed in $((SECONDS - start)) s (not a substitute for bash scripts/test.sh)"
     exit 0
 fi
+stored() {  # what git sees of the stored chapters and the results store (nothing outside git)
+    git -C "$ROOT" status --porcelain --untracked-files=all -- book results 2>/dev/null || true
+}
+stored_before=$(stored)
 export RETARGET_CACHE="$ROOT/_build/test-cache"
 unset RETARGET_KERNELS
 rm -rf "$RETARGET_CACHE"
@@ -128,4 +133,9 @@ stage "nbval (${#plain[@]} chapters, and ${#rnn[@]} as another machine would)" b
 stage "retrain check" "$VENV/bin/python" "$ROOT/scripts/retrain.py" --sample
 stage "book build" "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet
 stage "browser" "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser
+if [ "$(stored)" != "$stored_before" ]; then
+    echo "!! the run changed stored outputs (book/ or results/), which it must only compare:"
+    diff <(echo "$stored_before") <(stored) || true
+    exit 1
+fi
 echo "all checks passed"
