@@ -1,7 +1,7 @@
-"""Every shell command of the README and the teachers' page, run as it is written there.
+"""Every shell command of the README, CONTRIBUTING.md and the teachers' page, run as written there.
 
 The commands are read from the pages' ``bash`` blocks, so a command renamed,
-removed or misspelled in either fails here. They run in the pages' order, as a
+removed or misspelled in any of them fails here. They run in the pages' order, as a
 reader runs them (``retarget render`` reads the ``take.csv`` that ``retarget
 solve`` wrote). Those that take under a minute run as written; the
 ``retarget`` ones run in a folder holding the files they name
@@ -28,7 +28,7 @@ from retarget_lib.export import write_c3d
 from retarget_lib.markers import MARKERS
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = ("README.md", "book/teachers.md")
+PAGES = ("README.md", "CONTRIBUTING.md", "book/teachers.md")
 VENV = Path(sys.prefix)
 
 SLOW = {
