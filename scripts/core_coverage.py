@@ -25,8 +25,7 @@ CORE = ("solve", "rig", "rbf", "cost", "clean", "iemocap", "rnn/quantise", "rnn/
 """The core modules (issue 23): the computations the book's verdicts rest on."""
 
 FLOOR = 90.0
-"""Per core module, the least percent of statements and branches reached (all were 92 % or more
-on 2026-12-18)."""
+"""Per core module, the least percent of statements and branches reached."""
 
 
 def main() -> int:

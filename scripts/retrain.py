@@ -32,12 +32,11 @@ from retarget_lib import experiments, provenance, store
 from retarget_lib.rnn import RNNConfig
 
 TOLERANCE = 0.02
-"""The largest relative difference of a fold's cost that the check accepts. Measured on
-this project's Intel machine (2026-12-18) by retraining 28 records as another machine
-would (``scripts/other_machine.py``: AVX2 instead of AVX-512, one thread instead of
-two, torch's LSTM steps instead of the compiled ones): the short runs came out bit
-for bit the same, the long ones moved a fold by at most 0.54 % (11 time steps on
-21-frame windows) and a total by at most 0.18 % (two cells, 100,000 iterations)."""
+"""The largest relative difference of a fold's cost that the check accepts: several times the
+spread of retraining records as another machine would (``scripts/other_machine.py``:
+another vector width, another thread count, torch's LSTM steps instead of the compiled
+ones), where short runs come out bit for bit the same and long ones move a fold by a
+fraction of a percent (``--json FILE`` writes every comparison, for measuring it)."""
 
 
 def select(records: list[tuple[Path, dict]], sample: bool, chapter: str | None) -> list:

@@ -174,10 +174,8 @@ def _shrink_frames(page: str, colours: int) -> str:
     palette looks the same and is about a quarter of the size. The palette is
     PIL's fast octree and the PNG is not optimised (median cut and
     ``optimize=True`` make the files about 4 % smaller at several times the
-    cost). With those, and matplotlib's usual first encoding, a 48-frame
-    :func:`image_player` of Figure 1 took 5.5 s, and now 2.3 s on a 2-core
-    AMD EPYC (``benchmarks/bench_player.py``). ``colours=0`` keeps
-    matplotlib's RGBA frames.
+    cost); ``benchmarks/bench_player.py`` times this encoding against
+    matplotlib's usual one. ``colours=0`` keeps matplotlib's RGBA frames.
     """
     if colours <= 0:
         return page

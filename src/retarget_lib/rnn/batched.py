@@ -67,10 +67,10 @@ def keep_freed_memory() -> bool:
     Every training iteration allocates and frees tensors of many megabytes.
     By default glibc gives blocks over its mmap threshold (at most 32 MB)
     fresh pages from the system and returns freed memory above its trim
-    threshold, so the next iteration faults its pages in again, one by one;
-    on this book's VM that took about a fifth of the training time (the
-    BLSTM of 6 steps in ``rnn_steps``: 35 s with glibc's defaults, 27 s
-    without; measured in separate processes). With mmap off and trimming only
+    threshold, so the next iteration faults its pages in again, one by one,
+    which can take a fifth of the training time
+    (``benchmarks/bench_allocator.py`` measures it against glibc's defaults,
+    in separate processes). With mmap off and trimming only
     above 2 GB, freed blocks are reused; the price is that the process stays
     at its peak memory. That is a change to the whole process, so it is
     opt-in: :func:`train` and :func:`probabilities` never call this; the
