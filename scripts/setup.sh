@@ -29,7 +29,8 @@
 #  7. With --browser (scripts/test.sh passes it): Debian's chromium, which the
 #     browser test drives through Playwright, installed through apt when missing;
 #     and, where npm is found, the Khronos glTF validator (into .venv/node) that
-#     the tests of the retarget command run on the .glb files it writes.
+#     the tests of the retarget command run on the .glb files it writes, and
+#     actionlint's WebAssembly build, which checks .github/workflows.
 set -euo pipefail
 BROWSER=0
 [ "${1:-}" = "--browser" ] && BROWSER=1
@@ -145,5 +146,14 @@ if [ "$BROWSER" -eq 1 ] && [ ! -f "$VENV/node/node_modules/gltf-validator/packag
             || say "npm could not install gltf-validator; the .glb tests check with pygltflib and trimesh only"
     else
         say "no npm: the .glb tests check with pygltflib and trimesh only (Debian: apt-get install npm)"
+    fi
+fi
+if [ "$BROWSER" -eq 1 ] && [ ! -f "$VENV/node/node_modules/actionlint/package.json" ]; then
+    if command -v npm >/dev/null 2>&1; then
+        say "installing actionlint (its WebAssembly build) from npm for the test of the workflows"
+        timeout 300 npm install --silent --no-audit --no-fund --prefix "$VENV/node" actionlint@2.0.6 >/dev/null 2>&1 \
+            || say "npm could not install actionlint; the workflows are checked for their structure only"
+    else
+        say "no npm: the workflows are checked for their structure only (Debian: apt-get install npm)"
     fi
 fi
