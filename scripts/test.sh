@@ -8,10 +8,11 @@
 #      of CPU would (scripts/other_machine.py), so that their stored outputs are
 #      shown not to hang on the machine that recorded the results store
 #   4. the retrain check: the cheapest record of each chapter retrained from scratch
-#      and compared with the store (scripts/retrain.py --sample)
-#   5. the book build, warnings as errors
-#   6. Chromium (tests/browser): the built book (every page, links, images, a player), and
-#      the chapters with live players run in JupyterLab (bash scripts/lab.sh)
+#      and compared with the store (scripts/retrain.py --sample), beside
+#   5. the book build, warnings as errors, and Chromium on the built book
+#      (tests/browser/test_built_book.py: every page, links, images, a player)
+#   6. Chromium on the chapters with live players, run in JupyterLab
+#      (tests/browser/test_lab.py, through bash scripts/lab.sh)
 # Everything generated that a chapter or a test reads (sessions, corpora, compiled
 # kernels, trained networks) is built in this run, into a cache of its own that
 # starts empty (_build/test-cache, as RETARGET_CACHE): only the committed results
@@ -130,9 +131,26 @@ both_nbval() {
 }
 stage "the session and its corpus" "$VENV/bin/python" -c "from retarget_lib.corpus import book_data; book_data()"
 stage "nbval (${#plain[@]} chapters, and ${#rnn[@]} as another machine would)" both_nbval
-stage "retrain check" "$VENV/bin/python" "$ROOT/scripts/retrain.py" --sample
-stage "book build" "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet
-stage "browser" "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser
+book_and_its_pages() {
+    "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet &&
+        "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser/test_built_book.py
+}
+retrain_beside_the_book() {
+    # The retrain check (torch, on one thread) beside the book build and the built
+    # book's browser test (Sphinx, then Chromium serving and drawing pages), which
+    # leave most of a core free; each writes its own log, shown when both are done.
+    local retrain_rc=0 book_rc=0 retrain_pid
+    env "${one_thread[@]}" "$VENV/bin/python" "$ROOT/scripts/retrain.py" --sample \
+        > "$ROOT/_build/retrain.log" 2>&1 &
+    retrain_pid=$!
+    book_and_its_pages > "$ROOT/_build/book.log" 2>&1 || book_rc=$?
+    wait "$retrain_pid" || retrain_rc=$?
+    echo "--- the retrain check:"; cat "$ROOT/_build/retrain.log"
+    echo "--- the book build, and its pages in Chromium:"; cat "$ROOT/_build/book.log"
+    [ "$retrain_rc" -eq 0 ] && [ "$book_rc" -eq 0 ]
+}
+stage "retrain check, beside the book build and its pages in the browser" retrain_beside_the_book
+stage "browser: the chapters in JupyterLab" "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser/test_lab.py
 if [ "$(stored)" != "$stored_before" ]; then
     echo "!! the run changed stored outputs (book/ or results/), which it must only compare:"
     diff <(echo "$stored_before") <(stored) || true
