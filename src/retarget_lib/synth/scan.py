@@ -138,12 +138,13 @@ def place_markers(
     for i, name in enumerate(MARKERS):
         allowed = np.flatnonzero(on_face if name in FACE_MARKERS else on_skin)
         centre_dist = np.linalg.norm(centroids[allowed] - target[i], axis=1)
-        near = allowed[np.argsort(centre_dist)[:_CANDIDATES]]
+        order = np.argsort(centre_dist)[:_CANDIDATES]
+        near = allowed[order]
         points = trimesh.triangles.closest_point(
             corners[near], np.repeat(target[i][None], len(near), 0)
         )
-        tri = _closest_triangle(near, np.linalg.norm(points - target[i], axis=1),
-                                np.linalg.norm(centroids[near] - target[i], axis=1))  # fmt: skip
+        dist = np.linalg.norm(points - target[i], axis=1)
+        tri = _closest_triangle(near, dist, centre_dist[order])
         k = int(np.flatnonzero(near == tri)[0])
         bary = trimesh.triangles.points_to_barycentric(corners[tri][None], points[k][None])[0]
         normal = np.cross(corners[tri, 1] - corners[tri, 0], corners[tri, 2] - corners[tri, 0])
