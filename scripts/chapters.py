@@ -5,8 +5,6 @@
     python scripts/chapters.py --execute book/x.ipynb ...   # only these
     python scripts/chapters.py --execute --record   # ... and write what they train into results/
     python scripts/chapters.py --elsewhere          # chapters stored from another kind of CPU
-    python scripts/chapters.py --rnn                # the chapters that show RNN results
-    python scripts/chapters.py --no-rnn             # the others
     python scripts/chapters.py --lane 1             # the chapters of each nbval lane of test.sh
     python scripts/chapters.py --one-thread         # the environment words of ONE_THREAD
     python scripts/chapters.py --changed            # chapters changed since main (test.sh --quick)
@@ -172,10 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--elsewhere", action="store_true", help="name the chapters stored from another machine"
     )
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--rnn", action="store_true", help="only the chapters showing RNN results")
-    group.add_argument("--no-rnn", action="store_true", help="only the other chapters")
-    group.add_argument("--lane", type=int, choices=(1, 2), help="only one nbval lane's chapters")
+    parser.add_argument("--lane", type=int, choices=(1, 2), help="only one nbval lane's chapters")
     parser.add_argument(
         "--record", action="store_true", help="write what the chapters train into results/"
     )
@@ -193,8 +188,6 @@ def main(argv: list[str] | None = None) -> int:
         print(" ".join(f"{k}={v}" for k, v in ONE_THREAD.items()))
         return 0
     chapters = [p.resolve() for p in args.chapters] or toc_chapters()
-    if args.rnn or args.no_rnn:
-        chapters = [p for p in chapters if shows_rnn_results(p) == args.rnn]
     if args.lane:
         chapters = [p for p in chapters if lane(p) == args.lane]
     if args.changed:
