@@ -8,21 +8,16 @@ import json
 import numpy as np
 import pytest
 
+from retarget_lib.align import face_size
 from retarget_lib.iemocap import Mocap
 from retarget_lib.markers import BLENDSHAPES
-from retarget_lib.rig import Rig, face_size, read_rig, write_rig
+from retarget_lib.rig import Rig, read_rig, write_rig
 
 TWO = ("jaw_open", "smile")
 
 
 def _face(seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).normal(0.0, 40.0, size=(53, 3))
-
-
-def test_face_size_is_the_rms_distance_from_the_centroid():
-    square = np.array([[1.0, 1.0, 0.0], [1.0, -1.0, 0.0], [-1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]])
-    assert face_size(square) == pytest.approx(np.sqrt(2.0))
-    assert face_size(square * 3 + [10.0, 20.0, 30.0]) == pytest.approx(3 * np.sqrt(2.0))
 
 
 def test_a_rig_of_other_shapes_keeps_their_names():

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from retarget_lib import data, facekit
+from retarget_lib.align import face_size
 from retarget_lib.facekit import ARKIT_NAMES, CONTROL
 from retarget_lib.iemocap import open_session, read_mocap
 from retarget_lib.markers import EYELID_RULE, MARKERS, mirror_index
-from retarget_lib.rig import face_size
 from retarget_lib.synth import controls, load_ground_truth, scan, scanned
 
 M = {name: i for i, name in enumerate(MARKERS)}
@@ -27,17 +27,6 @@ def one(name: str, value: float = 1.0) -> np.ndarray:
     c = np.zeros((1, len(ARKIT_NAMES)))
     c[0, CONTROL[name]] = value
     return c
-
-
-def test_similarity_recovers_a_known_transform():
-    rng = np.random.default_rng(0)
-    src = rng.normal(size=(7, 3))
-    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    rot = q * np.sign(np.linalg.det(q))
-    scale, r, t = scan.similarity(src, 1.7 * src @ rot.T + [1.0, 2.0, 3.0])
-    assert scale == pytest.approx(1.7)
-    np.testing.assert_allclose(r, rot, atol=1e-9)
-    np.testing.assert_allclose(t, [1.0, 2.0, 3.0], atol=1e-9)
 
 
 def test_markers_sit_on_the_skin_at_their_places(actor):

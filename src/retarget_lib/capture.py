@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import rig
+from . import align
 from .iemocap import Mocap, read_mocap
 from .markers import FACE_MARKERS, HEAD_MARKERS, MARKERS, UnknownMarkerError, canonical_name
 
@@ -322,10 +322,10 @@ def _read_csv(path: Path, fps: float | None) -> tuple[list[str], np.ndarray, flo
 
 
 def face_size(xyz: np.ndarray) -> float:
-    """:func:`retarget_lib.rig.face_size` of the take's median face (in the capture's units)."""
+    """:func:`retarget_lib.align.face_size` of the take's median face (in the capture's units)."""
     face = np.nanmedian(xyz[:, : len(FACE_MARKERS)], axis=0)
     face = face[np.isfinite(face).all(axis=1)]
-    return rig.face_size(face) if len(face) else 0.0
+    return align.face_size(face) if len(face) else 0.0
 
 
 def read_capture(

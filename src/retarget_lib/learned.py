@@ -28,8 +28,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .align import face_size
 from .markers import BLENDSHAPES
-from .rig import face_size
 
 if TYPE_CHECKING:
     from .rnn import RNNConfig
@@ -44,7 +44,7 @@ def onto_actor(frames: np.ndarray, neutral: np.ndarray, actor_neutral: np.ndarra
     """``frames (T, 53, 3)`` of one face, moved onto another whose rest face is ``actor_neutral``.
 
     ``actor_neutral + (frames - neutral) * s``, with ``s`` the ratio of the
-    face sizes (:func:`~retarget_lib.rig.face_size`) of ``actor_neutral``
+    face sizes (:func:`~retarget_lib.align.face_size`) of ``actor_neutral``
     and ``neutral``, the capture's own rest frame ``(53, 3)``.
     """
     frames = np.asarray(frames, dtype=np.float64)

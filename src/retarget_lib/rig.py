@@ -33,17 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .align import face_size
 from .iemocap import Mocap
 from .markers import BLENDSHAPES, FACE_MARKERS
 
 N_FACE = len(FACE_MARKERS)
 N_SHAPES = len(BLENDSHAPES)
-
-
-def face_size(points: np.ndarray) -> float:
-    """The size of a face: root-mean-square distance of its markers ``(M, 3)`` from their centroid."""
-    p = np.asarray(points, dtype=np.float64)
-    return float(np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean()))
 
 
 @dataclass(frozen=True, eq=False)

@@ -34,9 +34,9 @@ from functools import cache
 import numpy as np
 import trimesh
 
+from ..align import face_size, similarity
 from ..facekit import ARKIT_NAMES, NOSE_TIP_LANDMARK, FaceModel, load_face_model, thesis_mix_matrix
 from ..markers import FACE_MARKERS, MARKERS, neutral_layout
-from ..rig import face_size
 
 MARKER_OFFSET_MM = 3.0
 """How far a marker's centre sits off the skin, along the normal (a 6 mm hemisphere's radius)."""
@@ -64,25 +64,6 @@ ACTOR_SEED = 20_26
 """Root of the seeds of the ten actors' identities and styles."""
 SESSIONS = (1, 2, 3, 4, 5)
 GENDERS = ("F", "M")
-
-
-def similarity(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """``(scale, rotation, translation)`` minimising ``|scale * src @ R.T + t - dst|^2`` (Umeyama).
-
-    ``src`` and ``dst`` are ``(N, 3)`` with N >= 3 points not on one line.
-    """
-    src, dst = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
-    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3 or len(src) < 3:
-        raise ValueError(
-            f"similarity: need two (N, 3) arrays, N >= 3; got {src.shape}, {dst.shape}"
-        )
-    ms, md = src.mean(axis=0), dst.mean(axis=0)
-    a, b = src - ms, dst - md
-    u, s, vt = np.linalg.svd(b.T @ a)
-    d = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-    rot = u @ d @ vt
-    scale = float((s * np.diag(d)).sum() / (a**2).sum())
-    return scale, rot, md - scale * ms @ rot.T
 
 
 @dataclass(frozen=True, eq=False)
