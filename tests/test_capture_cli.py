@@ -14,6 +14,7 @@ import numpy as np
 import pygltflib
 import pytest
 import trimesh
+from scipy.spatial.transform import Rotation
 
 from retarget_lib import synth
 from retarget_lib.capture import CaptureError, read_capture, read_mapping, remove_head_motion
@@ -43,7 +44,7 @@ def take() -> Mocap:
     return mocap
 
 
-def _csv(path: Path, mocap: Mocap, names=MARKERS, scale: float = 1.0) -> Path:
+def _csv(path: Path, mocap: Mocap, names=MARKERS, scale: float = 1.0, decimals: int = 4) -> Path:
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["frame", "time", *(f"{n}_{a}" for n in names for a in "xyz")])
@@ -53,15 +54,18 @@ def _csv(path: Path, mocap: Mocap, names=MARKERS, scale: float = 1.0) -> Path:
                 [
                     i + 1,
                     f"{mocap.time[i]:.6f}",
-                    *("" if np.isnan(v) else f"{v:.4f}" for v in xyz.ravel()),
+                    *("" if np.isnan(v) else f"{v:.{decimals}f}" for v in xyz.ravel()),
                 ]
             )
     return path
 
 
-def _trc(path: Path, mocap: Mocap, names=MARKERS, units: str = "mm") -> Path:
+def _trc(
+    path: Path, mocap: Mocap, names=MARKERS, units: str = "mm", decimals: int | None = None
+) -> Path:
     """A TRC file of ``mocap`` under ``names``, in ``units`` (its millimetres converted)."""
-    scale, decimals = {"mm": (1.0, 4), "cm": (0.1, 5), "m": (0.001, 7)}[units]
+    scale, usual = {"mm": (1.0, 4), "cm": (0.1, 5), "m": (0.001, 7)}[units]
+    decimals = usual if decimals is None else decimals
     lines = [
         "PathFileType\t4\t(X/Y/Z)\ttake.trc",
         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits",
@@ -347,7 +351,7 @@ def test_arkit_shapes_give_live_link_face_csv_and_a_glb_of_53_targets(tmp_path, 
 
 @pytest.mark.slow
 def test_the_solve_with_a_ridge_of_the_scan_controls_is_the_cli_s(tmp_path, take):
-    from retarget_lib.clean import clean
+    from retarget_lib.capture import clean_upright
     from retarget_lib.cli import ARKIT_RIDGE, neutral_frame
     from retarget_lib.solve import solve
 
@@ -356,7 +360,7 @@ def test_the_solve_with_a_ridge_of_the_scan_controls_is_the_cli_s(tmp_path, take
     done = _retarget("solve", str(write_c3d(tmp_path / "t.c3d", short)), "--head-removed",
                      "--shapes", "arkit", "-o", str(out), "-q")  # fmt: skip
     assert done.returncode == 0 and done.stderr == ""
-    face = clean(short)[0].face
+    face = clean_upright(short).face
     ch = scan_controls()
     rig = Rig.from_character(
         face[neutral_frame(face)], ch.marker_deltas(), ch.marker_positions(), ch.names
@@ -400,14 +404,93 @@ def test_calibrate_writes_the_rig_that_solve_reads(tmp_path, take):
     assert (
         rig.names == BLENDSHAPES and about["from"] == "character" and about["character"] == "scan"
     )
+    frame = about["frame"]
+    assert frame["onto"] == "the scan character" and np.shape(frame["rotation"]) == (3, 3)
+    assert frame["summary"].startswith("face turned ")
     assert _retarget("solve", str(capture), "-o", str(direct), "-q").returncode == 0
     assert (
         _retarget("solve", str(capture), "--rig", str(rig_file), "-o", str(via), "-q").returncode
         == 0
     )
-    assert direct.read_bytes() == via.read_bytes()
+    np.testing.assert_allclose(read_weights_csv(via)[1], read_weights_csv(direct)[1], atol=1e-4)
+    turn = Rotation.from_euler("xz", [90.0, 30.0], degrees=True).as_matrix()  # Z up, 30° off
+    part = take.take(slice(0, 600))
+    turned = Mocap(part.frame, part.time, part.xyz @ turn.T + [800.0, 300.0, 0.0], part.names, part.fps)  # fmt: skip
+    again = tmp_path / "turned.csv"
+    moved = _retarget("solve", str(write_c3d(tmp_path / "turned.c3d", turned)), "--rig",
+                      str(rig_file), "-o", str(again))  # fmt: skip
+    assert moved.returncode == 0 and "aligned to the rig's neutral" in moved.stderr
+    np.testing.assert_allclose(read_weights_csv(again)[1], read_weights_csv(direct)[1], atol=5e-3)
     bad = _retarget("solve", str(capture), "--rig", str(tmp_path / "none.npz"), "-o", str(via))
     assert bad.returncode == 2 and "none.npz: no such file" in bad.stderr
+
+
+TURNED_WRITERS = {
+    ".txt": lambda path, mocap: write_mocap(path, mocap),  # every number exact
+    ".c3d": write_c3d,  # float32: about 0.1 µm a metre from the origin
+    ".trc": lambda path, mocap: _trc(path, mocap, decimals=6),
+    ".csv": lambda path, mocap: _csv(path, mocap, decimals=6),
+}
+
+
+def _cleaning_decisions(path: Path) -> np.ndarray:
+    """``(T, 55, 3)``: which values the command's cleaning replaced, in the take's upright frame."""
+    from retarget_lib.capture import upright
+    from retarget_lib.clean import clean
+
+    mocap = read_capture(path, units="mm", fps=120.0)
+    if path.suffix != ".txt":
+        mocap = remove_head_motion(mocap)
+    turn = upright(mocap.face)
+    moved = Mocap(mocap.frame, mocap.time, turn.apply(mocap.xyz), mocap.names, mocap.fps)
+    return clean(moved)[1].changed
+
+
+def _solved(path: Path, capsys, *extra: str) -> tuple[np.ndarray, str]:
+    """The weights (Unity's 0-100) ``retarget solve`` writes for ``path``, and its summary."""
+    from retarget_lib.cli import main
+
+    out = path.with_name(path.name + ".weights.csv")
+    units = ["--units", "mm", "--fps", "120"] if path.suffix == ".csv" else []
+    assert main(["solve", str(path), "-o", str(out), *units, *extra]) == 0
+    return np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:], capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suffix", list(TURNED_WRITERS))
+def test_a_take_turned_and_moved_at_random_gets_the_same_weights(tmp_path, take, suffix, capsys):
+    """In every format the command reads, a turned, shifted take solves to the original's weights.
+
+    The thesis's cleaning replaces a value that steps 0.5 mm or more in a frame;
+    where the file's own rounding moves a step across that line, the two takes
+    are cleaned differently on that frame. Every other frame agrees to 0.5 on
+    the 0-100 scale, and such frames are at most 1 % of the take.
+    """
+    rng = np.random.default_rng(list(TURNED_WRITERS).index(suffix))
+    turn = Rotation.random(random_state=rng).as_matrix()
+    shift = rng.uniform(-1000.0, 1000.0, 3)
+    turned = Mocap(take.frame, take.time, take.xyz @ turn.T + shift, take.names, take.fps)
+    original = TURNED_WRITERS[suffix](tmp_path / f"original{suffix}", take)
+    moved = TURNED_WRITERS[suffix](tmp_path / f"turned{suffix}", turned)
+    (want, said), (got, says) = _solved(original, capsys), _solved(moved, capsys)
+    same = ~(_cleaning_decisions(original) != _cleaning_decisions(moved)).any(axis=(1, 2))
+    assert same.mean() >= 0.99
+    assert np.abs(got - want)[same].max() < 0.5
+    assert "aligned to the scan character" in said and "face turned" in says
+    assert (
+        said.split("neutral frame ")[1].split(";")[0]
+        == says.split("neutral frame ")[1].split(";")[0]
+    )
+
+
+@pytest.mark.slow
+def test_a_mirrored_take_is_refused_naming_the_markers(tmp_path, take):
+    flipped = Mocap(take.frame, take.time, take.xyz * [-1.0, 1.0, 1.0], take.names, take.fps)
+    out = tmp_path / "mirror.csv"
+    done = _retarget("solve", str(write_c3d(tmp_path / "mirror.c3d", flipped)), "-o", str(out))
+    assert done.returncode == 2 and not out.exists()
+    assert "mirror.c3d: the mean face fits IEMOCAP's layout only as its mirror image" in done.stderr
+    assert "LC1/RC1" in done.stderr and "fix the file or the --mapping" in done.stderr
 
 
 @pytest.mark.slow

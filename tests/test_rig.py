@@ -7,8 +7,9 @@ import json
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
-from retarget_lib.align import face_size
+from retarget_lib.align import MirrorError, face_size, fit
 from retarget_lib.iemocap import Mocap
 from retarget_lib.markers import BLENDSHAPES
 from retarget_lib.rig import Rig, read_rig, write_rig
@@ -23,10 +24,27 @@ def _face(seed: int = 0) -> np.ndarray:
 def test_a_rig_of_other_shapes_keeps_their_names():
     rig = Rig(_face(), np.ones((2, 53, 3)), TWO)
     assert rig.without_neutral().names == TWO and not rig.without_neutral().neutral.any()
-    actor = _face(1)
+    actor = 1.5 * _face(2) + 4.0  # the character's face, larger and elsewhere
     scaled = Rig.from_character(actor, np.ones((2, 53, 3)), _face(2), TWO)
     assert scaled.names == TWO
     np.testing.assert_allclose(scaled.deltas, face_size(actor) / face_size(_face(2)))
+
+
+def test_from_character_turns_the_shapes_into_the_capture_s_frame():
+    """A neutral turned and moved in the room gets the character's shapes turned with it."""
+    character, deltas = _face(4), np.random.default_rng(5).normal(size=(2, 53, 3))
+    actor = character + np.random.default_rng(6).normal(0.0, 2.0, size=character.shape)
+    rig = Rig.from_character(actor, deltas, character, TWO)
+    turn = Rotation.from_euler("xyz", [80.0, -20.0, 35.0], degrees=True).as_matrix()
+    turned = Rig.from_character(actor @ turn.T + [900.0, 0.0, -300.0], deltas, character, TWO)
+    weights = np.random.default_rng(7).random((5, 2))
+    np.testing.assert_allclose(turned.reconstruct(weights),
+                               rig.reconstruct(weights) @ turn.T + [900.0, 0.0, -300.0], atol=1e-9)  # fmt: skip
+    with pytest.raises(MirrorError, match="only as its mirror image"):
+        Rig.from_character(actor * [-1.0, 1.0, 1.0], deltas, character, TWO)
+    made = fit(actor @ turn.T, character)  # a fit already made is used as it is
+    kept = Rig.from_character(actor, deltas, character, TWO, made)
+    np.testing.assert_allclose(kept.deltas, turned.deltas, atol=1e-12)
 
 
 def test_from_character_names_the_frames_of_the_wrong_shape():

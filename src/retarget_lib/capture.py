@@ -18,6 +18,12 @@ spelling variants. Units (mm, cm, m) come from the file or ``units=``; a face
 whose size is not a face's in millimetres (a unit mismatch) is an error.
 Every error is a :class:`CaptureError` naming the file and, where it can, the
 line, the frame or the marker.
+
+A capture stands in its room's frame. :func:`remove_head_motion` holds the
+skull still (every frame aligned to the first by the head markers), and
+:func:`clean_upright` cleans the take as the thesis does with its face turned
+:func:`upright`, into IEMOCAP's head frame whose axes the cleaning's rules
+read, and then turns it back: what comes out stays in the capture's own frame.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import csv
 import json
 import struct
 import tomllib
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -33,7 +40,14 @@ import numpy as np
 
 from . import align
 from .iemocap import Mocap, read_mocap
-from .markers import FACE_MARKERS, HEAD_MARKERS, MARKERS, UnknownMarkerError, canonical_name
+from .markers import (
+    FACE_MARKERS,
+    HEAD_MARKERS,
+    MARKERS,
+    UnknownMarkerError,
+    canonical_name,
+    neutral_layout,
+)
 
 UNITS_MM: dict[str, float] = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 """Millimetres per unit, for the units a capture may use."""
@@ -427,3 +441,36 @@ def remove_head_motion(mocap: Mocap, reference: int = 0) -> Mocap:
     nose = xyz[:, MARKERS.index("TNOSE")]
     xyz -= np.where(np.isfinite(nose), nose, 0.0)[:, None]
     return Mocap(mocap.frame, mocap.time, xyz, mocap.names, mocap.fps, mocap.source)
+
+
+def upright(faces: np.ndarray, what: str = "the capture's mean face") -> align.Alignment:
+    """The fit of the take's mean face onto IEMOCAP's averaged layout: its head frame, upright.
+
+    ``faces`` is ``(T, 53, 3)``, NaN where a marker was lost. The thesis's
+    cleaning (an eyelid below its cheek, a jump along one axis) and the
+    per-coordinate median of :func:`retarget_lib.cli.neutral_frame` read the axes of IEMOCAP's
+    head frame (+x to the actor's left, +y back, +z up), so they are applied
+    to the take turned into it. The mean turns with the take, so a turned
+    take is turned back to the same place.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a marker lost in every frame stays NaN
+        mean = np.nanmean(faces, axis=0)
+    return align.fit(
+        mean, neutral_layout()[: len(FACE_MARKERS)], what=what, onto="IEMOCAP's layout"
+    )
+
+
+def clean_upright(mocap: Mocap, what: str = "the capture's mean face") -> Mocap:
+    """``mocap`` cleaned as section 4.1 does, with its face turned :func:`upright`, then turned back.
+
+    ``what`` names the take in the message of a mirrored face
+    (:class:`~retarget_lib.align.MirrorError`).
+    """
+    from .clean import clean
+
+    turn = upright(mocap.face, what)
+    cleaned, _ = clean(Mocap(mocap.frame, mocap.time, turn.apply(mocap.xyz), mocap.names,
+                             mocap.fps, mocap.source))  # fmt: skip
+    back = turn.inverse().apply(cleaned.xyz)
+    return Mocap(cleaned.frame, cleaned.time, back, cleaned.names, cleaned.fps, cleaned.source)

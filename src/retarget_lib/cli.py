@@ -19,9 +19,13 @@ Examples::
 ``solve`` reads the capture (C3D, TRC, CSV or IEMOCAP text; other marker sets
 through ``--mapping``), removes head motion with the head markers unless the
 file is IEMOCAP's already rotated text, cleans it as section 4.1 of the
-thesis does, builds the rig as the thesis builds it (the scan character's
-blendshapes at the marker points, on the capture's neutral frame) and solves
-every frame exactly (section 5.1). The neutral frame is ``--neutral-frame`` or,
+thesis does (with its face turned upright, :func:`retarget_lib.capture.clean_upright`),
+builds the rig as the thesis builds it (the scan character's blendshapes at
+the marker points, on the capture's neutral frame, turned into the capture's
+frame by the fit of that frame onto the character's markers,
+:func:`retarget_lib.align.fit`) and solves every frame exactly (section 5.1).
+The summary says how the face stood against the character; a face that fits
+only as a mirror image is refused. The neutral frame is ``--neutral-frame`` or,
 by default, the frame nearest the per-coordinate median of the whole take
 (a face rests more than it does anything else). The extension of ``-o``
 picks the output: ``.csv`` (time and 14 weights), ``.glb`` (a character
@@ -31,7 +35,9 @@ instead (with a small ridge, see ``--ridge``) and writes Live Link Face's
 CSV, a ``.glb`` with those 53 morph targets, or a preview.
 
 ``calibrate`` writes the rig ``solve`` would build, or, with ``--poses``, the
-rig of a calibration take in which the actor holds each blendshape.
+rig of a calibration take in which the actor holds each blendshape; the file
+records the fit of the rig's neutral face onto the character (its frame), and
+``solve --rig`` aligns a take's neutral frame with the rig's neutral first.
 ``rbfn`` and ``rnn`` run the book's learned methods, trained on the book's
 session, on the capture moved onto that actor's face
 (:mod:`retarget_lib.learned`).
@@ -52,9 +58,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .capture import FORMATS, UNITS_MM, CaptureError, read_capture, remove_head_motion
+from .align import Alignment, MirrorError, fit
+from .capture import (
+    FORMATS,
+    UNITS_MM,
+    CaptureError,
+    clean_upright,
+    read_capture,
+    remove_head_motion,
+    upright,
+)
 from .export import SCALES, WeightsFileError
 from .iemocap import Mocap
+from .markers import FACE_MARKERS
 from .rig import Rig, RigFileError
 
 OUTPUTS = (".csv", ".glb", ".mp4")
@@ -76,9 +92,14 @@ class UsageError(ValueError):
 
 
 def neutral_frame(faces: np.ndarray) -> int:
-    """The default neutral: the frame whose 53 face markers lie nearest the take's median face."""
-    median = np.median(faces, axis=0)
-    return int(np.argmin(np.sqrt(((faces - median) ** 2).sum(axis=2).mean(axis=1))))
+    """The default neutral: the frame whose 53 face markers lie nearest the take's median face.
+
+    The median is taken per coordinate of the take turned :func:`upright`,
+    so a take turned in the room picks the same frame.
+    """
+    turned = upright(faces).apply(faces)
+    median = np.median(turned, axis=0)
+    return int(np.argmin(np.sqrt(((turned - median) ** 2).sum(axis=2).mean(axis=1))))
 
 
 def _say(args: argparse.Namespace, line: str) -> None:
@@ -125,23 +146,25 @@ def _read(args: argparse.Namespace) -> Mocap:
     return read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
 
 
+def _removes_head(args: argparse.Namespace) -> bool:
+    """Whether head motion is to be removed: not with ``--head-removed`` or for IEMOCAP's rotated text."""
+    return Path(args.capture).suffix.lower() != ".txt" and not args.head_removed
+
+
 def _without_head(args: argparse.Namespace, mocap: Mocap) -> Mocap:
-    """``mocap`` with head motion removed, unless ``--head-removed`` or IEMOCAP's rotated text."""
-    if Path(args.capture).suffix.lower() != ".txt" and not args.head_removed:
-        return remove_head_motion(mocap)
-    return mocap
+    """``mocap`` with head motion removed, where :func:`_removes_head` says so."""
+    return remove_head_motion(mocap) if _removes_head(args) else mocap
 
 
 def _cleaned(args: argparse.Namespace) -> tuple[Mocap, int]:
     """The capture read, with head motion removed, cleaned; and its 0-based neutral frame."""
-    from .clean import clean
-
-    with _steps(args, "read", ["reading", "removing head motion", "cleaning"]) as step:
+    head = "removing head motion" if _removes_head(args) else "head motion already removed"
+    with _steps(args, "read", ["reading", head, "cleaning"]) as step:
         mocap = _read(args)
         step()
         mocap = _without_head(args, mocap)
         step()
-        cleaned, _ = clean(mocap)
+        cleaned = clean_upright(mocap, f"{args.capture}: the mean face")
         step()
     n = neutral_frame(cleaned.face) if args.neutral_frame is None else args.neutral_frame - 1
     if not 0 <= n < len(cleaned):
@@ -172,17 +195,23 @@ def _character(args: argparse.Namespace, names: tuple[str, ...]):
     return scan_controls()
 
 
-def _built_rig(args: argparse.Namespace, face: np.ndarray) -> Rig:
-    """The thesis's rig: the character's shapes at the marker points on the neutral ``face``."""
+def _built_rig(args: argparse.Namespace, face: np.ndarray) -> tuple[Rig, Alignment, str]:
+    """The thesis's rig: the character's shapes at the marker points on the neutral ``face``.
+
+    Also the fit of ``face`` onto the character that turned the shapes into
+    the capture's frame, and the character's name for the summary.
+    """
     character = _character(args, _names(args.shapes))
-    return Rig.from_character(
-        face, character.marker_deltas(), character.marker_positions(), character.names
+    name = f"the {args.character or 'scan'} character"
+    frame = fit(face, character.marker_positions(), what=f"{args.capture}: the neutral frame",
+                onto=f"{name}'s markers")  # fmt: skip
+    rig = Rig.from_character(
+        face, character.marker_deltas(), character.marker_positions(), character.names, frame
     )
+    return rig, frame, name
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .markers import FACE_MARKERS
-
     mocap = _read(args)
     lost = np.isnan(mocap.xyz).any(axis=2)
     print(f"{args.capture}: {len(mocap)} frames at {mocap.fps:g} fps ({len(mocap) / mocap.fps:.1f} s), "
@@ -223,14 +252,13 @@ def _check_outputs(outputs: list[Path], allowed: tuple[str, ...] = OUTPUTS) -> N
 
 def _calibrate(args: argparse.Namespace) -> int:
     from .capture import read_poses
-    from .clean import clean
     from .markers import BLENDSHAPES
     from .rig import write_rig
 
     _check_outputs([args.output], (".npz",))
     if args.poses is None:
         cleaned, n = _cleaned(args)
-        rig = _built_rig(args, cleaned.face[n])
+        rig, frame, name = _built_rig(args, cleaned.face[n])
         about = {"from": "character", "character": args.character or "scan", "neutral_frame": n + 1}
     else:
         if args.shapes != "thesis":
@@ -238,29 +266,40 @@ def _calibrate(args: argparse.Namespace) -> int:
         mocap = _without_head(args, _read(args))
         poses = read_poses(args.poses, len(mocap), BLENDSHAPES)
         try:
-            rig = Rig.from_calibration(clean(mocap)[0], poses)
+            rig = Rig.from_calibration(
+                clean_upright(mocap, f"{args.capture}: the mean face"), poses
+            )
         except ValueError as e:
             raise UsageError(f"{args.capture}: {e}") from None
+        name = f"the {args.character or 'scan'} character"
+        frame = fit(rig.neutral, _character(args, BLENDSHAPES).marker_positions(),
+                    what=f"{args.capture}: the held neutral", onto=f"{name}'s markers")  # fmt: skip
         about = {"from": "poses", "poses": str(args.poses)}
+    line = frame.describe(name)
+    about["frame"] = {"onto": name, "summary": line, **frame.as_dict()}
     write_rig(args.output, rig, {"capture": str(args.capture), "shapes": args.shapes, **about})
-    _say(
-        args, f"{args.capture} -> {args.output}: a rig of {len(rig.names)} shapes ({about['from']})"
-    )
+    _say(args, f"{args.capture} -> {args.output}: a rig of {len(rig.names)} shapes "
+               f"({about['from']}); {line}")  # fmt: skip
     return 0
 
 
 def _retarget(
-    args: argparse.Namespace, weigh: Callable[[Mocap, int], np.ndarray], by: str = ""
+    args: argparse.Namespace,
+    weigh: Callable[[Mocap, int], tuple[np.ndarray, str]],
+    by: str = "",
 ) -> int:
-    """Read and clean the capture, ``weigh`` its frames (given the neutral row), write every ``-o``."""
+    """Read and clean the capture, ``weigh`` its frames (given the neutral row), write every ``-o``.
+
+    ``weigh`` returns the weights and a line on how the capture was aligned, for the summary.
+    """
     outputs = list(args.output)
     _check_outputs(outputs)
     t0 = time.perf_counter()
     cleaned, n = _cleaned(args)
-    weights = weigh(cleaned, n)
+    weights, aligned = weigh(cleaned, n)
     _write_all(args, outputs, cleaned.time, weights, cleaned.fps)
     _say(args, f"{args.capture} -> {', '.join(map(str, outputs))}: {len(cleaned)} frames{by}, "
-               f"neutral frame {n + 1}, {time.perf_counter() - t0:.1f} s")  # fmt: skip
+               f"neutral frame {n + 1}; {aligned}; {time.perf_counter() - t0:.1f} s")  # fmt: skip
     return 0
 
 
@@ -270,7 +309,7 @@ def _solve(args: argparse.Namespace) -> int:
     from .rig import read_rig
     from .solve import solve
 
-    def weigh(cleaned: Mocap, n: int) -> np.ndarray:
+    def weigh(cleaned: Mocap, n: int) -> tuple[np.ndarray, str]:
         faces = cleaned.face
         if args.rig is not None:
             rig, _ = read_rig(args.rig)
@@ -280,8 +319,13 @@ def _solve(args: argparse.Namespace) -> int:
                         f"--rig {args.rig}: its shapes are neither the thesis's nor ARKit's"
                     )
                 args.shapes = "arkit"
+            frame = fit(faces[n], rig.neutral, what=f"{args.capture}: the neutral frame",
+                        onto=f"the neutral of {args.rig}")  # fmt: skip
+            faces = frame.apply(faces)  # into the frame the rig was built in
+            aligned = frame.describe(f"the rig's neutral ({args.rig})")
         else:
-            rig = _built_rig(args, faces[n])
+            rig, frame, name = _built_rig(args, faces[n])
+            aligned = frame.describe(name)
         ridge = args.ridge
         if ridge is None:
             ridge = ARKIT_RIDGE if args.shapes == "arkit" else 0.0
@@ -291,17 +335,19 @@ def _solve(args: argparse.Namespace) -> int:
                 part = slice(lo, lo + _CHUNK)
                 weights[part] = solve(faces[part], rig, args.method, ridge=ridge)
                 bar.update(len(weights[part]))
-        return weights
+        return weights, aligned
 
     return _retarget(args, weigh)
 
 
 def _learned(args: argparse.Namespace) -> int:
-    from .learned import learned_weights
+    from .learned import actor_alignment, learned_weights
 
-    def weigh(cleaned: Mocap, n: int) -> np.ndarray:
-        return learned_weights(args.command, cleaned.face, cleaned.face[n], progress=not args.quiet,
-                               note=lambda line: _say(args, line))  # fmt: skip
+    def weigh(cleaned: Mocap, n: int) -> tuple[np.ndarray, str]:
+        frame = actor_alignment(cleaned.face[n])
+        weights = learned_weights(args.command, cleaned.face, cleaned.face[n], progress=not args.quiet,
+                                  note=lambda line: _say(args, line), alignment=frame)  # fmt: skip
+        return weights, frame.describe("the training actor")
 
     return _retarget(args, weigh, f" by the {args.command.upper()}")
 
@@ -413,7 +459,8 @@ def parser() -> argparse.ArgumentParser:
                        ("rnn", "the book's final RNN (section 5.3.9), trained on the book's session")):  # fmt: skip
         learned = sub.add_parser(name, help=what,
                                  epilog="The capture is moved onto the training actor's face first "
-                                        "(its displacement from its neutral frame, scaled by face size).")  # fmt: skip
+                                        "(its displacement from its neutral frame, turned and scaled by the fit of "
+                                        "its neutral face onto the actor's).")  # fmt: skip
         capture_options(learned)
         output_options(learned)
         learned.add_argument(
@@ -436,7 +483,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return int(args.run(args))
-    except (CaptureError, UsageError, RigFileError, WeightsFileError, MissingRendererError) as e:
+    except (CaptureError, UsageError, RigFileError, WeightsFileError, MissingRendererError,
+            MirrorError) as e:  # fmt: skip
         print(f"retarget: error: {e}", file=sys.stderr)
         return 1 if isinstance(e, MissingRendererError) else 2
 

@@ -102,8 +102,8 @@ def character_rig(session: Session | None = None, character: str = "scan") -> Ri
 
     The neutral is the per-coordinate median of the cleaned face frames
     labelled neutral in ``session`` (default :func:`book_session`); the
-    displacements are those of ``character`` at its marker vertices, scaled
-    to the actor's face (:meth:`Rig.from_character`).
+    displacements are those of ``character`` at its marker vertices, turned
+    into the actor's frame and scaled to her face (:meth:`Rig.from_character`).
     """
     from .characters import load_character
     from .clean import clean

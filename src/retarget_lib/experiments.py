@@ -90,7 +90,7 @@ __all__ = [
 ]
 
 FOLDS = 5
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2
 """The version of everything between the session's files and a result. Bump it
 with any change that changes a result, and re-record the store."""
 K = TypeVar("K")

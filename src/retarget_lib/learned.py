@@ -4,8 +4,10 @@ The RBFN and the final RNN learn a map from one actor's markers to weights:
 they are trained on the book's session (:func:`retarget_lib.corpus.book_data`)
 and know nothing of another face. A capture of someone else is therefore
 first moved onto the training actor's face (:func:`onto_actor`): each frame's
-displacement from the capture's own neutral frame, scaled by the ratio of the
-two faces' sizes, is added to the training actor's neutral (the rig's). The
+displacement from the capture's own neutral frame, turned into the training
+actor's frame and scaled by the ratio of the two faces' sizes
+(:func:`retarget_lib.align.fit`), is added to the training actor's neutral
+(the rig's). The
 RBFN chapter's cross-actor exercise measures why this matters: trained on
 one actor and shown another's frames as they are, the RBFN's cost is five
 times what it is once the rest faces are aligned.
@@ -28,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .align import face_size
+from .align import Alignment, fit
 from .markers import BLENDSHAPES
 
 if TYPE_CHECKING:
@@ -40,12 +42,19 @@ LEARNED = ("rbfn", "rnn")
 _CHUNK = 4096  # frames per step of the progress bar
 
 
-def onto_actor(frames: np.ndarray, neutral: np.ndarray, actor_neutral: np.ndarray) -> np.ndarray:
+def onto_actor(
+    frames: np.ndarray,
+    neutral: np.ndarray,
+    actor_neutral: np.ndarray,
+    alignment: Alignment | None = None,
+) -> np.ndarray:
     """``frames (T, 53, 3)`` of one face, moved onto another whose rest face is ``actor_neutral``.
 
-    ``actor_neutral + (frames - neutral) * s``, with ``s`` the ratio of the
-    face sizes (:func:`~retarget_lib.align.face_size`) of ``actor_neutral``
-    and ``neutral``, the capture's own rest frame ``(53, 3)``.
+    ``actor_neutral + scale * (frames - neutral) @ rotation.T``: each frame's
+    displacement from the capture's own rest frame ``neutral`` ``(53, 3)``,
+    turned into the actor's frame and sized to the actor's face by the
+    :func:`~retarget_lib.align.fit` of ``neutral`` onto ``actor_neutral``
+    (or by ``alignment``, a fit already made).
     """
     frames = np.asarray(frames, dtype=np.float64)
     neutral = np.asarray(neutral, dtype=np.float64)
@@ -55,8 +64,12 @@ def onto_actor(frames: np.ndarray, neutral: np.ndarray, actor_neutral: np.ndarra
             f"onto_actor: frames (T, 53, 3) and two neutrals (53, 3) expected, got "
             f"{frames.shape}, {neutral.shape} and {actor_neutral.shape}"
         )
-    scale = face_size(actor_neutral) / face_size(neutral)
-    return actor_neutral + (frames - neutral) * scale
+    frame = (
+        fit(neutral, actor_neutral, onto="the actor's rest face")
+        if alignment is None
+        else alignment
+    )
+    return actor_neutral + (frames - neutral) @ (frame.scale * frame.rotation).T
 
 
 def _hold_edges(weights: np.ndarray) -> np.ndarray:
@@ -70,6 +83,17 @@ def _hold_edges(weights: np.ndarray) -> np.ndarray:
     return out
 
 
+def actor_alignment(neutral: np.ndarray) -> Alignment:
+    """The fit of a capture's rest frame ``neutral (53, 3)`` onto the rest face of the book's actor.
+
+    The actor is the one the learned methods train on (the rig of
+    :func:`retarget_lib.corpus.book_data`, built on first use).
+    """
+    from .corpus import book_data
+
+    return fit(neutral, book_data().rig.neutral, onto="the training actor's rest face")
+
+
 def learned_weights(
     method: str,
     frames: np.ndarray,
@@ -78,11 +102,13 @@ def learned_weights(
     progress: bool = False,
     note: Callable[[str], None] | None = None,
     config: RNNConfig | None = None,
+    alignment: Alignment | None = None,
 ) -> np.ndarray:
     """Weights ``(T, 14)`` in [0, 1] of ``method`` (``rbfn`` or ``rnn``) for a capture's cleaned frames.
 
     ``neutral`` is the capture's rest frame ``(53, 3)``; the frames are moved
-    onto the training actor's face first (:func:`onto_actor`). ``progress``
+    onto the training actor's face first (:func:`onto_actor`, by
+    ``alignment``, default :func:`actor_alignment`). ``progress``
     shows a tqdm bar over the frames; ``note`` receives a line per stage.
     ``config`` replaces the RNN's setup (default :data:`retarget_lib.thesis.BEST_SETUP`).
     """
@@ -99,7 +125,8 @@ def learned_weights(
     say = note or (lambda _: None)
     say("reading the book's session (built on first use, about 30 s)")
     run = book_data()
-    moved = onto_actor(frames, neutral, run.rig.neutral)
+    frame = actor_alignment(neutral) if alignment is None else alignment
+    moved = onto_actor(frames, neutral, run.rig.neutral, frame)
     if method == "rbfn":
         rbfn, rows, fit_s = results.thesis_rbfn(run, protocol.split(run.corpus, seed=0))
         say(f"RBFN fitted to {len(rows)} frames of the book's session in {fit_s:.1f} s")

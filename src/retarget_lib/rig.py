@@ -17,8 +17,9 @@ A rig is built the way a studio would build one:
   the neutral pose, each delta the mean of its pose minus the neutral. The
   actor's hidden nonlinear model is never used;
 * for real data, which has no calibration take, from a neutral frame of the
-  actor plus a character's displacements at the marker positions, scaled to
-  the actor's face (:meth:`Rig.from_character`).
+  actor plus a character's displacements at the marker positions, turned
+  into the capture's frame and scaled to the actor's face
+  (:meth:`Rig.from_character`, with :func:`retarget_lib.align.fit`).
 
 :func:`write_rig` and :func:`read_rig` keep a rig in an ``.npz`` file (what
 ``retarget calibrate`` writes and ``retarget solve --rig`` reads).
@@ -33,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .align import face_size
+from .align import Alignment, fit
 from .iemocap import Mocap
 from .markers import BLENDSHAPES, FACE_MARKERS
 
@@ -132,14 +133,22 @@ class Rig:
         marker_deltas: np.ndarray,
         character_neutral: np.ndarray,
         names: tuple[str, ...] = BLENDSHAPES,
+        alignment: Alignment | None = None,
     ) -> Rig:
-        """Build a rig for an actor without a calibration take.
+        """Build a rig for an actor without a calibration take, in the actor's own frame.
 
         The character's displacements at its marker vertices (``marker_deltas``,
-        ``(K, 53, 3)``, K = ``len(names)``) are scaled to the actor by the
-        ratio of face sizes (root-mean-square distance of the markers from
-        their centroid) between the actor's ``neutral`` frame ``(53, 3)`` and
-        the character's marker positions ``character_neutral`` ``(53, 3)``.
+        ``(K, 53, 3)``, K = ``len(names)``) are turned into the frame of the
+        actor's ``neutral`` frame ``(53, 3)`` and sized to that face by the
+        :func:`~retarget_lib.align.fit` of ``neutral`` onto the character's
+        marker positions ``character_neutral`` ``(53, 3)`` (or by
+        ``alignment``, a fit already made): its rotation turns them, the ratio
+        of the two face sizes scales them. A capture turned or moved in the
+        room therefore gets the same weights.
+
+        Raises:
+            retarget_lib.align.MirrorError: the neutral face fits the character
+                only mirrored (left and right swapped).
         """
         neutral = np.asarray(neutral, dtype=np.float64)
         ref = np.asarray(character_neutral, dtype=np.float64)
@@ -147,12 +156,8 @@ class Rig:
             raise ValueError(
                 f"from_character: neutral frames must be ({N_FACE}, 3), got {neutral.shape} and {ref.shape}"
             )
-
-        return cls(
-            neutral,
-            np.asarray(marker_deltas, dtype=np.float64) * (face_size(neutral) / face_size(ref)),
-            names,
-        )
+        frame = fit(neutral, ref) if alignment is None else alignment
+        return cls(neutral, frame.directions(marker_deltas), names)
 
 
 class RigFileError(ValueError):
