@@ -20,8 +20,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-CORE = ("solve", "rig", "rbf", "cost", "clean", "iemocap", "rnn/quantise", "rnn/batched", "study",
-        "evaluate")  # fmt: skip
+CORE = ("solve", "rig", "align", "rbf", "cost", "clean", "iemocap", "rnn/quantise", "rnn/batched",
+        "study", "evaluate")  # fmt: skip
 """The core modules (issue 23): the computations the book's verdicts rest on."""
 
 FLOOR = 90.0

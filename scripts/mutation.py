@@ -45,6 +45,7 @@ REPORT = ROOT / "tests" / "mutation" / "report.md"
 TESTS: dict[str, tuple[str, ...]] = {
     "solve": ("test_rig_solve.py",),
     "rig": ("test_rig.py", "test_rig_solve.py"),
+    "align": ("test_align.py", "test_rig.py"),
     "rbf": ("test_rbf.py",),
     "cost": ("test_cost.py",),
     "clean": ("test_clean.py",),

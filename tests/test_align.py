@@ -52,8 +52,55 @@ def test_fit_recovers_a_turn_a_shift_and_a_size_and_says_so():
     np.testing.assert_allclose(
         frame.apply(capture + frame.directions(step)) - frame.apply(capture), step, atol=1e-9
     )
-    record = frame.as_dict()
-    assert record["scale"] == pytest.approx(2.0) and np.shape(record["rotation"]) == (3, 3)
+    assert frame.as_dict() == {
+        "rotation": frame.rotation.tolist(), "scale": frame.scale,
+        "source_centre": capture.mean(axis=0).tolist(), "target_centre": LAYOUT.mean(axis=0).tolist(),
+        "residual_mm": frame.residual_mm, "markers": 53, "turn_deg": frame.turn_deg,
+    }  # fmt: skip
+
+
+def test_the_inverse_and_a_take_of_many_frames():
+    capture, character = _other_face(6), _other_face(7)
+    frame = fit(capture, character)
+    back = frame.inverse()
+    assert back.scale == pytest.approx(1.0 / frame.scale) and back.markers == 53
+    assert back.residual_mm == pytest.approx(frame.residual_mm / frame.scale)
+    assert back.residual_mm == pytest.approx(fit(character, capture).residual_mm, rel=0.05)
+    take = capture + np.random.default_rng(8).normal(0.0, 2.0, size=(4, 53, 3))  # four frames
+    moved = frame.apply(take)
+    assert moved.shape == take.shape
+    np.testing.assert_allclose(moved[2], frame.apply(take[2]), atol=1e-12)
+    np.testing.assert_allclose(back.apply(moved), take, atol=1e-9)
+
+
+def test_float32_and_integer_input_is_computed_in_float64():
+    """Points read as float32 (a C3D file's) give the float64 answer for the same values."""
+    face = _other_face(9).astype(np.float32)
+    wide = face.astype(np.float64)
+    frame = fit(face, LAYOUT.astype(np.float32))
+    exact = fit(wide, LAYOUT.astype(np.float32).astype(np.float64))
+    np.testing.assert_allclose(frame.rotation, exact.rotation, rtol=0, atol=1e-13)
+    assert frame.residual_mm == pytest.approx(exact.residual_mm, rel=1e-12)
+    np.testing.assert_allclose(frame.apply(face), exact.apply(wide), rtol=1e-13)
+    np.testing.assert_allclose(frame.directions(face), exact.directions(wide), rtol=1e-13)
+    assert frame.apply(face).dtype == frame.directions(face).dtype == np.float64
+    assert face_size(face) == pytest.approx(face_size(wide), rel=1e-13)
+    turn = Rotation.random(random_state=2).as_matrix()
+    np.testing.assert_allclose(turn_angles(turn.astype(np.float32)),
+                               turn_angles(turn.astype(np.float32).astype(np.float64)), rtol=1e-13)  # fmt: skip
+    scale, rot, _ = similarity(face, wide * 2)
+    assert scale == pytest.approx(2.0, rel=1e-12)
+    np.testing.assert_allclose(rot, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(similarity(wide, face * 2)[1], np.eye(3), atol=1e-12)
+
+
+def test_similarity_refuses_what_is_not_two_point_sets():
+    three = np.eye(3)
+    assert similarity(three, 2.0 * three)[0] == pytest.approx(2.0)  # three points suffice
+    for src, dst in ((three, np.eye(3)[:2]), (three[:2], three[:2]), (three[:, :2], three[:, :2]),
+                     (three[None], three[None])):  # fmt: skip
+        with pytest.raises(ValueError, match=r"^similarity: need two \(N, 3\) arrays, N >= 3; got"):
+            similarity(src, dst)
 
 
 def test_turn_angles_are_extrinsic_x_then_y_then_z():
@@ -93,8 +140,20 @@ def test_a_mirrored_face_is_refused_naming_the_swapped_markers():
             fit(face @ Rotation.random(random_state=4).as_matrix().T, LAYOUT, what="take.c3d")
         message = str(refused.value)
         assert message.startswith("take.c3d fits the character's markers only as its mirror image")
-        assert "CH1/CH3, FH1/FH3, LC1/RC1" in message and "17 more pairs" in message
-        assert "with the sides swapped it fits with a residual of" in message
+        assert "(CH1/CH3, FH1/FH3, LC1/RC1, LC2/RC2, LC3/RC3, LC4/RC4 and 17 more pairs;" in message
+        assert message.endswith("fix the file or the --mapping")
+    flipped[[0, 20]] = np.nan  # lost markers are left out of the swapped fit, too
+    swapped = fit(flipped[mirror_index()[: len(FACE_MARKERS)]], LAYOUT)
+    assert 1.0 < swapped.residual_mm and swapped.markers == 51
+    with pytest.raises(MirrorError) as refused:
+        fit(flipped, LAYOUT)
+    assert str(refused.value).startswith(
+        "the capture's neutral face fits the character's markers only as its mirror image"
+    )
+    assert (
+        f"with the sides swapped it fits with a residual of {swapped.residual_mm:.1f} mm)"
+        in str(refused.value)
+    )
 
 
 def test_lost_markers_are_left_out_and_too_few_refused():
@@ -102,8 +161,37 @@ def test_lost_markers_are_left_out_and_too_few_refused():
     capture[[3, 10, 40]] = np.nan
     frame = fit(capture, LAYOUT)
     assert frame.markers == 50 and np.isfinite(frame.rotation).all()
+    target = LAYOUT.copy()
+    target[7] = np.nan  # a marker the target lacks is left out too
+    assert fit(capture, target).markers == 49
+    known = np.isfinite(capture).all(axis=1)
+    moved = frame.apply(capture)[known]
+    assert frame.residual_mm == pytest.approx(
+        np.sqrt(((moved - LAYOUT[known]) ** 2).sum(axis=1).mean())
+    )
+    capture[7:] = np.nan  # six left (3 was lost): enough
+    assert fit(capture, LAYOUT).markers == 6
     capture[6:] = np.nan
     with pytest.raises(ValueError, match=r"share 5 known markers; at least 6 are needed"):
         fit(capture, LAYOUT)
     with pytest.raises(ValueError, match=r"fit: two faces of 53 markers \(M, 3\) expected"):
         fit(LAYOUT[:50], LAYOUT[:50])
+
+
+def test_the_refusal_gives_the_best_proper_fit_with_the_sides_swapped():
+    """However bad the swapped face, the message gives the residual of its best rotation."""
+    swap = mirror_index()[: len(FACE_MARKERS)]
+    refused = 0
+    for seed in range(40):
+        cloud, other = np.random.default_rng(seed).normal(0.0, 40.0, size=(2, *LAYOUT.shape))
+        try:  # two clouds, not faces: swapping the sides of one need not undo the mirror
+            fit(cloud, other)
+        except MirrorError as e:
+            a = cloud[swap] - cloud[swap].mean(axis=0)
+            b = other - other.mean(axis=0)
+            best, _ = Rotation.align_vectors(b, a)  # scipy's best proper rotation of a onto b
+            moved = face_size(b) / face_size(a) * best.apply(a)
+            gap = np.sqrt(((moved - b) ** 2).sum(axis=1).mean())
+            assert f"it fits with a residual of {gap:.1f} mm)" in str(e)
+            refused += 1
+    assert refused >= 10

@@ -1,6 +1,6 @@
 """Aligning one face with another: how a capture is turned, moved and sized against a character.
 
-A capture can stand in any frame: a studio's world frame with Z up, the
+A capture can stand in any frame: a studio's world frame with another axis up, the
 actor facing 30 degrees off an axis, a metre from the origin. A character's
 blendshape displacements are directions in the character's own frame, so
 before they can model the capture they must be turned into the capture's
@@ -32,12 +32,11 @@ names the swapped markers.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .markers import FACE_MARKERS, MARKERS, mirror_index
+from .markers import FACE_MARKERS, mirror_index
 
 _MIN_MARKERS = 6
 """Fewest markers known in both faces for a fit (three fix a rotation; a few more a face)."""
@@ -168,25 +167,38 @@ class Alignment:
         }
 
 
-def _orthogonal(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
-    """The least-squares proper rotation taking centred ``a`` onto centred ``b``; and det(U V^T)."""
+def _known(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """The rows (markers) known in both faces: no NaN in either."""
+    return np.asarray(np.isfinite(src).all(axis=1) & np.isfinite(dst).all(axis=1))
+
+
+def _best_fit(src: np.ndarray, dst: np.ndarray, known: np.ndarray) -> tuple[Alignment, bool]:
+    """The best fit of ``src`` onto ``dst`` by a proper rotation over the rows ``known``.
+
+    Also whether the best orthogonal map would be a mirror (determinant -1):
+    then the rotation is the best proper one (Kabsch's correction).
+    """
+    ms, md = src[known].mean(axis=0), dst[known].mean(axis=0)
+    a, b = src[known] - ms, dst[known] - md
     u, _, vt = np.linalg.svd(b.T @ a)
-    sign = float(np.sign(np.linalg.det(u @ vt)))
-    return u @ np.diag([1.0, 1.0, sign if sign else 1.0]) @ vt, sign
+    mirrored = bool(np.linalg.det(u @ vt) < 0)
+    rotation = u @ np.diag([1.0, 1.0, -1.0 if mirrored else 1.0]) @ vt
+    scale = face_size(b) / face_size(a)
+    residual = float(np.sqrt(((scale * a @ rotation.T - b) ** 2).sum(axis=1).mean()))
+    return Alignment(rotation, scale, ms, md, residual, int(known.sum())), mirrored
 
 
 def fit(
     source: np.ndarray,
     target: np.ndarray,
-    names: Sequence[str] = FACE_MARKERS,
     what: str = "the capture's neutral face",
     onto: str = "the character's markers",
 ) -> Alignment:
-    """The :class:`Alignment` of the face ``source`` onto the face ``target`` (both ``(M, 3)``, mm).
+    """The :class:`Alignment` of the face ``source`` onto the face ``target`` (both ``(53, 3)``, mm).
 
-    Rows are the markers ``names`` (default IEMOCAP's 53 face markers); rows
-    with a NaN in either face are left out of the fit. ``what`` and ``onto``
-    name the two faces in messages.
+    Rows are IEMOCAP's 53 face markers (:data:`~retarget_lib.markers.FACE_MARKERS`);
+    rows with a NaN in either face are left out of the fit. ``what`` and
+    ``onto`` name the two faces in messages.
 
     Raises:
         MirrorError: the faces fit only as mirror images (left and right
@@ -195,46 +207,32 @@ def fit(
     """
     src = np.asarray(source, dtype=np.float64)
     dst = np.asarray(target, dtype=np.float64)
-    if src.shape != dst.shape or src.shape != (len(names), 3):
+    if src.shape != dst.shape or src.shape != (len(FACE_MARKERS), 3):
         raise ValueError(
-            f"fit: two faces of {len(names)} markers (M, 3) expected, got {src.shape} and {dst.shape}"
+            f"fit: two faces of {len(FACE_MARKERS)} markers (M, 3) expected, "
+            f"got {src.shape} and {dst.shape}"
         )
-    known = np.asarray(np.isfinite(src).all(axis=1) & np.isfinite(dst).all(axis=1))
+    known = _known(src, dst)
     if known.sum() < _MIN_MARKERS:
         raise ValueError(
             f"fit: {what} and {onto} share {int(known.sum())} known markers; "
             f"at least {_MIN_MARKERS} are needed to align them"
         )
-    ms, md = src[known].mean(axis=0), dst[known].mean(axis=0)
-    a, b = src[known] - ms, dst[known] - md
-    rotation, sign = _orthogonal(a, b)
-    if sign < 0:
-        raise MirrorError(_mirror_message(src, dst, known, names, what, onto))
-    scale = face_size(b) / face_size(a)
-    residual = float(np.sqrt(((scale * a @ rotation.T - b) ** 2).sum(axis=1).mean()))
-    return Alignment(rotation, scale, ms, md, residual, int(known.sum()))
+    frame, mirrored = _best_fit(src, dst, known)
+    if mirrored:
+        raise MirrorError(_mirror_message(src, dst, what, onto))
+    return frame
 
 
-def _mirror_message(
-    src: np.ndarray, dst: np.ndarray, known: np.ndarray, names: Sequence[str], what: str, onto: str
-) -> str:
-    """Why a fit was refused: which left/right pairs look swapped, and how well the swap would fit."""
-    partner = {MARKERS[i]: MARKERS[j] for i, j in enumerate(mirror_index()) if i != j}
-    pairs = [f"{n}/{partner[n]}" for n in names if n in partner and n < partner[n]]
-    where = {n: i for i, n in enumerate(names)}
-    swapped = np.array([where.get(partner.get(n, n), i) for i, n in enumerate(names)])
-    ok = known & known[swapped]
-    a = src[swapped][ok] - src[swapped][ok].mean(axis=0)
-    b = dst[ok] - dst[ok].mean(axis=0)
-    rotation, sign = _orthogonal(a, b)
-    if sign > 0:
-        gap = np.sqrt(((face_size(b) / face_size(a) * a @ rotation.T - b) ** 2).sum(axis=1).mean())
-        better = f"with the sides swapped it fits with a residual of {gap:.1f} mm"
-    else:
-        better = "it does not fit with the sides swapped either"
-    shown = ", ".join(pairs[:6]) + (f" and {len(pairs) - 6} more pairs" if len(pairs) > 6 else "")
+def _mirror_message(src: np.ndarray, dst: np.ndarray, what: str, onto: str) -> str:
+    """Why a fit was refused: the left/right pairs, and how well the face fits with them swapped."""
+    swap = mirror_index()[: len(FACE_MARKERS)]
+    pairs = [f"{FACE_MARKERS[i]}/{FACE_MARKERS[j]}" for i, j in enumerate(swap) if i < j]
+    swapped, _ = _best_fit(src[swap], dst, _known(src[swap], dst))
+    shown = ", ".join(pairs[:6]) + f" and {len(pairs) - 6} more pairs"  # 23 pairs in all
     return (
         f"{what} fits {onto} only as its mirror image: left and right are swapped "
-        f"({shown}; {better}). One axis of the file may be flipped, or the marker names "
-        "give the actor's left for the right; fix the file or the --mapping"
+        f"({shown}; with the sides swapped it fits with a residual of "
+        f"{swapped.residual_mm:.1f} mm). One axis of the file may be flipped, or the marker "
+        "names give the actor's left for the right; fix the file or the --mapping"
     )
