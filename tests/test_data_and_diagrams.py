@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
-from retarget_lib import data, diagrams
+from retarget_lib import align, data, diagrams
 from retarget_lib.iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
 from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS
 
@@ -83,10 +83,17 @@ def test_rigs_of_a_scanned_session(scanned_root):
     calibration = data.calibration_rig(session)
     thesis_way = data.character_rig(session)
     assert data.book_rig(session).deltas.tobytes() == thesis_way.deltas.tobytes()
-    # the character rig: the scan character's marker displacements, scaled to her face
+    # the character rig: the scan character's marker displacements, turned into her frame
+    # and sized to her face by the fit of her neutral onto the character's markers
     scan = load_character("scan")
-    ratio = thesis_way.deltas / np.where(scan.marker_deltas() == 0, np.nan, scan.marker_deltas())
-    assert np.nanstd(ratio) < 1e-9 and 0.8 < np.nanmean(ratio) < 1.25
+    frame = align.fit(thesis_way.neutral, scan.marker_positions())
+    np.testing.assert_allclose(
+        thesis_way.deltas, frame.directions(scan.marker_deltas()), atol=1e-12
+    )
+    length = np.linalg.norm(scan.marker_deltas(), axis=2)
+    ratio = np.linalg.norm(thesis_way.deltas, axis=2) / np.where(length == 0, np.nan, length)
+    assert np.nanstd(ratio) < 1e-9 and 0.8 < np.nanmean(ratio) < 1.25  # a turn keeps lengths
+    assert 1.0 < frame.turn_deg < 15.0  # her face and the generic head differ: a small turn
     # the calibration rig measures her own shapes: blinking moves her lid about as far in both
     i, lid = BLENDSHAPES.index("left_eye_closed"), FACE_MARKERS.index("LLID")
     assert abs(calibration.deltas[i, lid, 2] - thesis_way.deltas[i, lid, 2]) < 4.0
