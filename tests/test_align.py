@@ -52,6 +52,10 @@ def test_fit_recovers_a_turn_a_shift_and_a_size_and_says_so():
     np.testing.assert_allclose(
         frame.apply(capture + frame.directions(step)) - frame.apply(capture), step, atol=1e-9
     )
+    np.testing.assert_allclose(  # and one of the capture's frame, into the layout's
+        frame.moves(step), frame.apply(capture + step) - frame.apply(capture), atol=1e-9
+    )
+    np.testing.assert_allclose(frame.moves(frame.directions(step)), step, atol=1e-9)
     assert frame.as_dict() == {
         "rotation": frame.rotation.tolist(), "scale": frame.scale,
         "source_centre": capture.mean(axis=0).tolist(), "target_centre": LAYOUT.mean(axis=0).tolist(),

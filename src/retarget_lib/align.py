@@ -121,6 +121,10 @@ class Alignment:
         out += self.target_centre - self.source_centre @ m
         return out.reshape(p.shape)
 
+    def moves(self, vectors: np.ndarray) -> np.ndarray:
+        """Displacements ``(..., 3)`` of the source's frame, turned and sized into the target's."""
+        return np.asarray(vectors, dtype=np.float64) @ (self.scale * self.rotation).T
+
     def directions(self, vectors: np.ndarray) -> np.ndarray:
         """Displacements ``(..., 3)`` of the target's frame, turned and sized into the source's."""
         return np.asarray(vectors, dtype=np.float64) @ self.rotation / self.scale

@@ -69,7 +69,7 @@ def onto_actor(
         if alignment is None
         else alignment
     )
-    return actor_neutral + (frames - neutral) @ (frame.scale * frame.rotation).T
+    return actor_neutral + frame.moves(frames - neutral)
 
 
 def _hold_edges(weights: np.ndarray) -> np.ndarray:
@@ -108,7 +108,7 @@ def learned_weights(
 
     ``neutral`` is the capture's rest frame ``(53, 3)``; the frames are moved
     onto the training actor's face first (:func:`onto_actor`, by
-    ``alignment``, default :func:`actor_alignment`). ``progress``
+    ``alignment``, by default the fit of ``neutral`` onto that face). ``progress``
     shows a tqdm bar over the frames; ``note`` receives a line per stage.
     ``config`` replaces the RNN's setup (default :data:`retarget_lib.thesis.BEST_SETUP`).
     """
@@ -125,8 +125,7 @@ def learned_weights(
     say = note or (lambda _: None)
     say("reading the book's session (built on first use, about 30 s)")
     run = book_data()
-    frame = actor_alignment(neutral) if alignment is None else alignment
-    moved = onto_actor(frames, neutral, run.rig.neutral, frame)
+    moved = onto_actor(frames, neutral, run.rig.neutral, alignment)
     if method == "rbfn":
         rbfn, rows, fit_s = results.thesis_rbfn(run, protocol.split(run.corpus, seed=0))
         say(f"RBFN fitted to {len(rows)} frames of the book's session in {fit_s:.1f} s")
