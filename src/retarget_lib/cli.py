@@ -187,12 +187,17 @@ def _character(args: argparse.Namespace, names: tuple[str, ...]):
     from .markers import BLENDSHAPES
 
     if names == BLENDSHAPES:
-        return load_character(args.character or "scan")
-    if args.character not in (None, "scan"):
+        return load_character(args.character)
+    if args.character != "scan":
         raise UsageError(
             f"--character {args.character}: the 53 ARKit controls exist on 'scan' only"
         )
     return scan_controls()
+
+
+def _character_name(args: argparse.Namespace) -> str:
+    """``--character`` as the summaries name it: "the scan character"."""
+    return f"the {args.character} character"
 
 
 def _built_rig(args: argparse.Namespace, face: np.ndarray) -> tuple[Rig, Alignment, str]:
@@ -202,7 +207,7 @@ def _built_rig(args: argparse.Namespace, face: np.ndarray) -> tuple[Rig, Alignme
     the capture's frame, and the character's name for the summary.
     """
     character = _character(args, _names(args.shapes))
-    name = f"the {args.character or 'scan'} character"
+    name = _character_name(args)
     frame = fit(face, character.marker_positions(), what=f"{args.capture}: the neutral frame",
                 onto=f"{name}'s markers")  # fmt: skip
     rig = Rig.from_character(
@@ -259,7 +264,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     if args.poses is None:
         cleaned, n = _cleaned(args)
         rig, frame, name = _built_rig(args, cleaned.face[n])
-        about = {"from": "character", "character": args.character or "scan", "neutral_frame": n + 1}
+        about = {"from": "character", "character": args.character, "neutral_frame": n + 1}
     else:
         if args.shapes != "thesis":
             raise UsageError("--poses: a calibration take holds the thesis's 14 shapes only")
@@ -271,7 +276,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             )
         except ValueError as e:
             raise UsageError(f"{args.capture}: {e}") from None
-        name = f"the {args.character or 'scan'} character"
+        name = _character_name(args)
         frame = fit(rig.neutral, _character(args, BLENDSHAPES).marker_positions(),
                     what=f"{args.capture}: the held neutral", onto=f"{name}'s markers")  # fmt: skip
         about = {"from": "poses", "poses": str(args.poses)}
@@ -416,7 +421,7 @@ def parser() -> argparse.ArgumentParser:
     def shape_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--shapes", choices=SHAPES, default="thesis",
                        help="the thesis's 14 blendshapes (default) or the scan's 53 ARKit controls")  # fmt: skip
-        p.add_argument("--character", choices=CHARACTERS,
+        p.add_argument("--character", choices=CHARACTERS, default="scan",
                        help="whose blendshapes build the rig and show in .glb/.mp4 (default scan)")  # fmt: skip
 
     def output_options(p: argparse.ArgumentParser) -> None:
@@ -463,15 +468,14 @@ def parser() -> argparse.ArgumentParser:
                                         "its neutral face onto the actor's).")  # fmt: skip
         capture_options(learned)
         output_options(learned)
-        learned.add_argument(
-            "--character", choices=CHARACTERS, help="for .glb and .mp4 (default scan)"
-        )
+        learned.add_argument("--character", choices=CHARACTERS, default="scan",
+                             help="for .glb and .mp4 (default scan)")  # fmt: skip
         learned.set_defaults(run=_learned, shapes="thesis")
 
     render = sub.add_parser("render", help="a weights CSV of `retarget solve` on a character")
     render.add_argument("weights", type=Path,
                         help="CSV written by `retarget solve` (its 14 weights or Live Link Face's layout)")  # fmt: skip
-    render.add_argument("--character", choices=CHARACTERS, help="default scan")
+    render.add_argument("--character", choices=CHARACTERS, default="scan", help="default scan")
     render.add_argument("--fps", type=float, help="frame rate of a Live Link Face timecode")
     output_options(render)
     render.set_defaults(run=_render)
