@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._face import BrowSpec, Design, EyeSpec, Face, HeadSpec, Motion, MouthSpec
 from ._mesh import frame_from, gauss, grid_faces, smoothstep, tube, unit_sphere
+from ._spec import BrowSpec, Design, EyeSpec, Face, HeadSpec, Motion, MouthSpec
 
 # ---------------------------------------------------------------- shared parts
 
