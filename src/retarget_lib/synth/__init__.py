@@ -52,13 +52,13 @@ Where the synthetic actor differs from a real one, plainly:
 
 from __future__ import annotations
 
+from .episodes import FPS
 from .expression import ExpressionModel, linear_residual
 from .faults import DEFAULT_FAULTS, FAULT_KINDS, NOISE_ONLY, SensorFaults, apply_faults
 from .performance import (
     DEFAULT_CONFIG,
     DEFAULT_SEED,
     EXPRESSION_CODES,
-    FPS,
     DialogPlan,
     DialogSpec,
     PlannedTurn,

@@ -39,7 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..facekit import ARKIT_NAMES, CONTROL
-from .performance import FPS, DialogPlan, PlannedTurn, _blinks, _ramp_envelope, _stamp_max
+from .episodes import FPS, EpisodeTiming, blinks, episode, ramp_envelope, stamp_max
+from .performance import DialogPlan, PlannedTurn
 
 IEMOCAP_LABEL_SHARES: dict[str, float] = {
     "xxx": 0.250, "fru": 0.184, "neu": 0.170, "ang": 0.110, "sad": 0.108,
@@ -268,6 +269,9 @@ EMOTIONS: dict[str, tuple[tuple[np.ndarray, float, float, float], ...]] = {
 """Per label: (controls moved together, chance per episode, lowest and highest amplitude)."""
 EMOTIONS["oth"] = EMOTIONS["neu"]
 _EPISODE_RATE = {"neu": 0.12, "oth": 0.15}
+# Shorter episodes than the procedural actor's (synth.performance): 1.2-5 s, starting up to
+# 0.6 s before the turn's end and holding up to 0.4 s past it, for IEMOCAP's shorter turns.
+_TIMING = EpisodeTiming(length_s=(1.2, 5.0), latest_s=0.6, overrun_s=0.4)
 _LOUDNESS = {"ang": 1.25, "exc": 1.3, "hap": 1.1, "sur": 1.15, "fru": 1.1, "sad": 0.75}
 _MIXED = ("neu", "fru", "ang", "sad", "exc", "hap")
 
@@ -284,17 +288,13 @@ def _episodes(
     seconds = (i1 - i0) / FPS
     rate = _EPISODE_RATE.get(label, 0.5) * strength
     for _ in range(1 + rng.poisson(rate * seconds)):
-        length = rng.uniform(1.2, 5.0)
-        start = i0 + int(rng.uniform(-0.3, max(seconds - 0.6, 0.0)) * FPS)
-        n_on, n_off = int(rng.uniform(0.15, 0.5) * FPS), int(rng.uniform(0.25, 0.8) * FPS)
-        n_hold = max(int(min(length, (i1 - start) / FPS + 0.4) * FPS) - n_on, 1)
-        env = _ramp_envelope(n_on, n_hold, n_off)
+        start, env = episode(rng, i0, i1, _TIMING)
         for combo, chance, lo, hi in combos:
             if rng.random() >= chance:
                 continue
             amp = rng.uniform(lo, hi) * strength
             for j in np.flatnonzero(combo):
-                _stamp_max(out, int(j), start, amp * combo[j] * rng.uniform(0.85, 1.0) * env)
+                stamp_max(out, int(j), start, amp * combo[j] * rng.uniform(0.85, 1.0) * env)
 
 
 # ---------------------------------------------------------------------------
@@ -359,19 +359,19 @@ def performance_controls(
             for t in i0 + rng.uniform(
                 0, i1 - i0, rng.poisson(style.brow_flash_rate * (i1 - i0) / FPS)
             ):
-                env = _ramp_envelope(
+                env = ramp_envelope(
                     *(int(rng.uniform(*r) * FPS) for r in ((0.1, 0.2), (0.05, 0.3), (0.15, 0.3)))
                 )
                 amp = rng.uniform(0.25, 0.6)
                 for j in _FLASH:
-                    _stamp_max(extra, j, int(t), amp * rng.uniform(0.8, 1.0) * env)
+                    stamp_max(extra, j, int(t), amp * rng.uniform(0.8, 1.0) * env)
         else:
             _episodes(emotion, i0, i1, mood, 0.5 * turn.intensity * style.expressivity, rng)
             if rng.random() < 0.3:  # a short back-channel murmur
                 j = i0 + int(rng.uniform(0, max(i1 - i0 - 60, 1)))
                 _speech(speech, j, min(j + 60, n_frames), 0.35, rng)
     eyes = np.zeros((n_frames, 2))
-    _blinks(eyes, rng, style.blink_gap_s)
+    blinks(eyes, rng, style.blink_gap_s)
     _gaze(extra, rng, style.gaze_shift_s)
     _drift(extra, rng)
     controls = (emotion + speech + extra) * style.gain

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..markers import EYELID_RULE, MARKERS, marker_index, neutral_layout
-from .performance import FPS
+from .episodes import FPS
 
 FAULT_KINDS: tuple[str, ...] = ("gap", "spike", "swap", "eyelid_below")
 """The gross sensor faults with a ground-truth mask (noise is on every value)."""

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..iemocap import Turn
 from ..markers import BLENDSHAPES
+from .episodes import FPS, EpisodeTiming, blinks, episode, ramp_envelope, stamp_max
 
-FPS = 120.0
 DEFAULT_SEED = 0
 
 # IEMOCAP's codes for the five expressions, in the order of markers.EXPRESSIONS.
@@ -66,6 +66,9 @@ _PROFILES: dict[str, tuple[tuple[tuple[str, ...], float, float, float], ...]] = 
 }  # fmt: skip
 # Episodes per second of turn: high for the marked emotions, low for neutral.
 _EPISODE_RATE = {"neu": 0.12, "oth": 0.15, "xxx": 0.2}
+# Episodes last 1.5-6 s, start up to 0.8 s before the turn's end and hold up to 0.5 s past it
+# (the scanned actor's are shorter: synth.controls).
+_TIMING = EpisodeTiming(length_s=(1.5, 6.0), latest_s=0.8, overrun_s=0.5)
 _LOUDNESS = {"ang": 1.25, "exc": 1.3, "hap": 1.1, "sur": 1.15, "fru": 1.1, "sad": 0.7}
 
 # Evaluator vocabulary and typical (valence, arousal, dominance) on IEMOCAP's 1-5 scales.
@@ -137,8 +140,8 @@ DEFAULT_CONFIG = SessionConfig(
 """The book's default session: five themed dialogs, each expression >= 185 s of labelled turns."""
 
 
-def _rng(seed: int, dialog: int, stream: int) -> np.random.Generator:
-    # One independent stream per (seed, dialog, purpose): 0 plan, 1 performance, 2 faults.
+def dialog_rng(seed: int, dialog: int, stream: int) -> np.random.Generator:
+    """One independent stream per (seed, dialog, purpose): 0 plan, 1 performance, 2 faults."""
     return np.random.default_rng([seed, dialog, stream])
 
 
@@ -204,28 +207,12 @@ def session_plan(
             return t >= config.min_dialog_s and have >= config.quota_s
 
         long_label = spec.theme if config.long_turns and spec.theme in EXPRESSION_CODES else None
-        rng = _rng(seed, k, 0)
+        rng = dialog_rng(seed, k, 0)
         plan = plan_dialog(spec.name, spec.theme, rng, config.max_dialog_s, long_label, done)
         plans.append(plan)
         for turn in plan.turns:
             totals[turn.label] = totals.get(turn.label, 0.0) + turn.end - turn.start
     return plans
-
-
-def _ramp_envelope(n_on: int, n_hold: int, n_off: int) -> np.ndarray:
-    """0 -> 1 -> 0 with smoothstep ramps (zero slope at both ends of each ramp)."""
-    up = np.linspace(0.0, 1.0, n_on + 1)[1:]
-    down = np.linspace(1.0, 0.0, n_off + 1)[:-1]
-    ramp = np.concatenate([up, np.ones(n_hold), down])
-    return np.concatenate([[0.0], ramp * ramp * (3.0 - 2.0 * ramp), [0.0]])
-
-
-def _stamp_max(layer: np.ndarray, col: int, start: int, values: np.ndarray) -> None:
-    """layer[start:start+len(values), col] = max(itself, values), clipped to the array."""
-    lo, hi = max(start, 0), min(start + len(values), len(layer))
-    if hi > lo:
-        seg = layer[lo:hi, col]
-        np.maximum(seg, values[lo - start : hi - start], out=seg)
 
 
 def _episodes(
@@ -247,19 +234,15 @@ def _episodes(
     rate = _EPISODE_RATE.get(label, 0.6) * strength
     if label not in _EPISODE_RATE:
         n_on, n_off = int(0.4 * FPS), int(0.6 * FPS)
-        env = _ramp_envelope(n_on, max(i1 - i0 - n_on, 1), n_off)
+        env = ramp_envelope(n_on, max(i1 - i0 - n_on, 1), n_off)
         for shapes, chance, lo, hi in profile:
             if chance >= 0.5:
                 for shape in shapes:
                     amp = 0.35 * strength * rng.uniform(lo, hi)
-                    _stamp_max(layer, _B[shape], i0 - n_on // 2, amp * env)
+                    stamp_max(layer, _B[shape], i0 - n_on // 2, amp * env)
     n = 1 + rng.poisson(rate * seconds) if rate > 0 else 0
     for e in range(n):
-        length = rng.uniform(1.5, 6.0)
-        start = i0 + int(rng.uniform(-0.3, max(seconds - 0.8, 0.0)) * FPS)
-        n_on, n_off = int(rng.uniform(0.15, 0.5) * FPS), int(rng.uniform(0.25, 0.8) * FPS)
-        n_hold = max(int(min(length, (i1 - start) / FPS + 0.5) * FPS) - n_on, 1)
-        env = _ramp_envelope(n_on, n_hold, n_off)
+        start, env = episode(rng, i0, i1, _TIMING)
         for shapes, chance, lo, hi in profile:
             # A strong turn opens with its label's main shapes at their extremes.
             full = strong and e == 0 and chance >= 0.5
@@ -269,7 +252,7 @@ def _episodes(
             lean = rng.uniform(0.85, 1.0, len(shapes))
             lean[rng.integers(len(shapes))] = 1.0
             for shape, side in zip(shapes, lean, strict=True):
-                _stamp_max(layer, _B[shape], start, amp * side * env)
+                stamp_max(layer, _B[shape], start, amp * side * env)
 
 
 def _speech(
@@ -307,30 +290,6 @@ def _speech(
     weights[frames, _B["mouth_narrow"]] += narrow[c] * pulse
 
 
-def _blinks(eyes: np.ndarray, rng: np.random.Generator, mean_gap_s: float = 3.6) -> None:
-    """Blinks every few seconds (gamma intervals, mean ``mean_gap_s``) into ``eyes`` (T, 2: left, right).
-
-    A blink closes in 70-100 ms, stays shut 2-5 frames and reopens in 130-220 ms;
-    the second eye follows 1-2 frames later; one blink in five is incomplete.
-    """
-    t_total = len(eyes) / FPS
-    n = int(t_total / 3.0 * (3.6 / mean_gap_s)) + 10
-    times = np.cumsum(0.4 + rng.gamma(2.0, (mean_gap_s - 0.4) / 2.0, n))
-    times = times[times < t_total - 0.5]
-    for t in times:
-        env = _ramp_envelope(
-            int(rng.uniform(0.07, 0.1) * FPS),
-            int(rng.integers(2, 6)),
-            int(rng.uniform(0.13, 0.22) * FPS),
-        )
-        depth = 1.0 if rng.random() < 0.8 else rng.uniform(0.5, 0.9)
-        lead = int(rng.integers(2))
-        lag = int(rng.integers(1, 3))
-        start = int(t * FPS)
-        _stamp_max(eyes, lead, start, depth * env)
-        _stamp_max(eyes, 1 - lead, start + lag, depth * rng.uniform(0.9, 1.0) * env)
-
-
 _SURPRISE_RATE = 0.03  # brief surprise reactions per second of any turn (about 2 a minute)
 
 
@@ -343,11 +302,11 @@ def _surprise(layer: np.ndarray, i0: int, i1: int, rng: np.random.Generator) -> 
     """
     for t in i0 + rng.uniform(0, max(i1 - i0, 1), rng.poisson(_SURPRISE_RATE * (i1 - i0) / FPS)):
         on, hold, off = (int(rng.uniform(*r) * FPS) for r in ((0.2, 0.35), (0.2, 0.8), (0.3, 0.6)))
-        env = _ramp_envelope(on, hold, off)
+        env = ramp_envelope(on, hold, off)
         amp = rng.uniform(0.3, 0.9)
-        _stamp_max(layer, _B["surprised"], int(t), amp * env)
+        stamp_max(layer, _B["surprised"], int(t), amp * env)
         for brow in _BROWS:
-            _stamp_max(layer, _B[brow], int(t), 0.5 * amp * rng.uniform(0.85, 1.0) * env)
+            stamp_max(layer, _B[brow], int(t), 0.5 * amp * rng.uniform(0.85, 1.0) * env)
 
 
 def performance_weights(plan: DialogPlan, rng: np.random.Generator) -> np.ndarray:
@@ -375,10 +334,10 @@ def performance_weights(plan: DialogPlan, rng: np.random.Generator) -> np.ndarra
                 on, hold, off = (
                     int(rng.uniform(*r) * FPS) for r in ((0.1, 0.2), (0.05, 0.3), (0.15, 0.3))
                 )
-                env = _ramp_envelope(on, hold, off)
+                env = ramp_envelope(on, hold, off)
                 amp = rng.uniform(0.25, 0.6)
-                _stamp_max(flashes, 0, int(t), amp * env)
-                _stamp_max(flashes, 1, int(t), amp * rng.uniform(0.8, 1.0) * env)
+                stamp_max(flashes, 0, int(t), amp * env)
+                stamp_max(flashes, 1, int(t), amp * rng.uniform(0.8, 1.0) * env)
         else:
             _episodes(emotion, i0, i1, mood, 0.6 * turn.intensity, rng)
             _surprise(emotion, i0, i1, rng)
@@ -386,7 +345,7 @@ def performance_weights(plan: DialogPlan, rng: np.random.Generator) -> np.ndarra
                 j = i0 + int(rng.uniform(0, max(i1 - i0 - 60, 1)))
                 _speech(speech, j, j + 60, 0.3, rng)
     eyes = emotion[:, [_B["left_eye_closed"], _B["right_eye_closed"]]]
-    _blinks(eyes, rng)
+    blinks(eyes, rng)
     w = emotion + speech
     w[:, [_B["left_eye_closed"], _B["right_eye_closed"]]] = eyes
     brows = [_B["left_brow_up"], _B["right_brow_up"]]

@@ -37,8 +37,9 @@ from ..iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
 from ..markers import FACE_MARKERS, MARKERS
 from ..rig import Rig
 from .controls import ActorStyle, performance_controls, plan_iemocap_dialog
+from .episodes import FPS
 from .faults import DEFAULT_FAULTS, NOISE_ONLY, SensorFaults, apply_faults
-from .performance import DEFAULT_SEED, FPS, DialogPlan, plan_turns
+from .performance import DEFAULT_SEED, DialogPlan, plan_turns
 from .scan import ACTOR_SEED, GENDERS, ScannedActor, actor
 from .session import (
     GroundTruth,

@@ -16,16 +16,15 @@ import numpy as np
 
 from ..iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
 from ..markers import BLENDSHAPES, MARKERS, neutral_layout
+from .episodes import FPS, ramp_envelope
 from .expression import ExpressionModel
 from .faults import DEFAULT_FAULTS, FAULT_KINDS, NOISE_ONLY, SensorFaults, apply_faults
 from .performance import (
     DEFAULT_CONFIG,
     DEFAULT_SEED,
-    FPS,
     DialogPlan,
     SessionConfig,
-    _ramp_envelope,
-    _rng,
+    dialog_rng,
     performance_weights,
     plan_dialog,
     plan_turns,
@@ -78,10 +77,10 @@ def simulate_dialog(
 ) -> tuple[Mocap, GroundTruth, list[Turn]]:
     """Simulate a planned dialog in memory: measured motion, ground truth and labelled turns."""
     model = model or ExpressionModel()
-    perf = _rng(seed, dialog, 1)
+    perf = dialog_rng(seed, dialog, 1)
     weights = performance_weights(plan, perf)
     own = [(int(t.start * FPS), int(t.end * FPS)) for t in plan.turns if t.speaker == "F"]
-    mocap, truth = _record(weights, model, faults, _rng(seed, dialog, 2), own)
+    mocap, truth = _record(weights, model, faults, dialog_rng(seed, dialog, 2), own)
     return mocap, truth, plan_turns(plan, perf)
 
 
@@ -100,7 +99,7 @@ def simulate(
     ``theme`` is one of the five codes or ``"mixed"`` (all labels);
     ``long_label`` asks for one 25-30 s turn of F with that label.
     """
-    plan = plan_dialog(name, theme, _rng(seed, 0, 0), float(duration_s), long_label)
+    plan = plan_dialog(name, theme, dialog_rng(seed, 0, 0), float(duration_s), long_label)
     plan = DialogPlan(plan.name, plan.theme, float(duration_s), plan.turns)
     return simulate_dialog(plan, seed, 0, model=model, faults=faults)
 
@@ -118,7 +117,7 @@ def calibration_weights(
     per = 2 * n_ramp + n_hold + n_rest
     w = np.zeros((first + per * len(BLENDSHAPES), len(BLENDSHAPES)))
     poses = {"neutral": [1, first]}
-    env = _ramp_envelope(n_ramp - 1, n_hold, n_ramp - 1)
+    env = ramp_envelope(n_ramp - 1, n_hold, n_ramp - 1)
     for k, shape in enumerate(BLENDSHAPES):
         s = first + k * per
         w[s : s + len(env), k] = env
@@ -199,7 +198,7 @@ def generate_session(
         write_ground_truth(truth_dir / f"{plan.name}.npz", truth)
     weights, poses = calibration_weights()
     k = len(config.dialogs)
-    mocap, truth = _record(weights, model, NOISE_ONLY, _rng(seed, k, 2))
+    mocap, truth = _record(weights, model, NOISE_ONLY, dialog_rng(seed, k, 2))
     write_calibration(root, mocap, truth, poses)
     return root
 
