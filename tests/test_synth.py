@@ -193,6 +193,32 @@ def test_blinks_in_both_eyes_the_second_lagging(two_minutes):
     assert np.linalg.norm(np.diff(truth.xyz[:, lid], axis=0), axis=-1).max() > 1.0
 
 
+def test_an_episode_rises_holds_and_falls_within_its_turn():
+    from retarget_lib.synth.episodes import FPS, EpisodeTiming, episode, ramp_envelope, stamp_max
+
+    env = ramp_envelope(12, 30, 24)
+    assert env[0] == env[-1] == 0.0 and len(env) == 12 + 30 + 24 + 2
+    assert np.all(np.diff(env[:13]) > 0) and np.all(env[12:44] == 1.0)  # up, hold, down
+    assert np.all(np.diff(env[43:]) < 0)
+    timing = EpisodeTiming(length_s=(2.0, 2.0), latest_s=1.0, overrun_s=0.0)
+    i0, i1 = 1200, 1200 + int(8 * FPS)  # an 8-second turn
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        start, env = episode(rng, i0, i1, timing)
+        assert i0 - 0.3 * FPS <= start <= i1 - 1.0 * FPS
+        rise = int(np.argmax(env == 1.0))  # frames of the ramp up
+        held = int(np.sum(env == 1.0)) - 2  # frames held, between the ramps' last and first
+        assert int(0.15 * FPS) <= rise <= int(0.5 * FPS)
+        assert rise + held <= max(2.0 * FPS, rise + 1)  # the hold ends by its length
+    short = episode(np.random.default_rng(5), i0, i0 + 60, timing)[1]  # half a second
+    assert np.sum(short == 1.0) >= 1  # a turn shorter than its ramps still holds a frame
+    layer = np.zeros((10, 2))
+    stamp_max(layer, 1, -2, np.arange(5.0))  # clipped at the start, maximum over what is there
+    stamp_max(layer, 1, 8, np.full(5, 0.5))  # and at the end
+    np.testing.assert_array_equal(layer[:, 1], [2, 3, 4, 0, 0, 0, 0, 0, 0.5, 0.5])
+    assert not layer[:, 0].any()
+
+
 def test_dialogs_alternate_speakers_with_gaps_and_labels_run():
     plan = synth.plan_dialog("Ses01F_impro01", "fru", np.random.default_rng(5), 300.0)
     turns = plan.turns
