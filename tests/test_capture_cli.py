@@ -131,6 +131,83 @@ def test_trc_csv_and_iemocap_text_read_alike(tmp_path, take):
         assert got.fps == pytest.approx(take.fps, rel=1e-4)
 
 
+def _trc_lines(path: Path, take: Mocap) -> list[str]:
+    """The lines of a TRC of ``take`` with six decimals (exact enough to compare at 1e-6)."""
+    return _trc(path, take, decimals=6).read_text().splitlines()
+
+
+def test_trc_as_capture_systems_write_it(tmp_path, take):
+    lines = _trc_lines(tmp_path / "take.trc", take)
+    want = take.xyz.copy()
+    header, rows = lines[:5], lines[5:]
+    # Motion Analysis: a frame where every marker is lost is its number and time only, and a
+    # row leaves out the empty cells at its end (here the last marker's, and the last two's)
+    rows[10] = "\t".join(rows[10].split("\t")[:2])
+    want[10] = np.nan
+    rows[11] = "\t".join(rows[11].split("\t")[:-3])
+    want[11, -1] = np.nan
+    rows[12] = "\t".join(rows[12].split("\t")[:-5])  # a marker cut inside its three cells
+    want[12, -2:] = np.nan
+    variants = {
+        "dropped.trc": "\n".join(header + rows) + "\n",
+        "crlf.trc": "\r\n".join(header + rows) + "\r\n",
+        "type3.trc": "\n".join([header[0].replace("\t4\t", "\t3\t"), *header[1:], *rows]),
+        # OpenSim writes a blank line before the first frame; editors leave some at the end
+        "blanks.trc": "\n".join([*header, "", *rows, "", ""]),
+        # frames numbered from 0
+        "zero.trc": "\n".join(
+            header + [f"{int(r.split(chr(9))[0]) - 1}\t" + r.split("\t", 1)[1] for r in rows]
+        ),
+    }
+    for name, text in variants.items():
+        (tmp_path / name).write_text(text, newline="")
+        got = read_capture(tmp_path / name)
+        np.testing.assert_allclose(got.xyz, want, atol=1e-6, equal_nan=True, err_msg=name)
+        assert got.fps == take.fps and len(got) == len(take), name
+    # fields separated by blanks (no gap can be written so: every cell is a number)
+    full = [" ".join(line.split("\t")) for line in _trc_lines(tmp_path / "full.trc", take)]
+    solid = [r for r in full[5:] if "  " not in r]  # the rows with no lost marker
+    renumbered = [f"{k + 1} " + r.split(" ", 1)[1] for k, r in enumerate(solid)]
+    spaced = "\n".join([*full[:2], full[2].replace(str(len(take)), str(len(solid)))])
+    (tmp_path / "spaces.trc").write_text(spaced + "\n" + "\n".join(full[3:5] + renumbered))
+    keep = [k for k, r in enumerate(full[5:]) if "  " not in r]
+    got = read_capture(tmp_path / "spaces.trc")
+    np.testing.assert_allclose(got.xyz, take.xyz[keep], atol=1e-6)
+    # a frame number left out is a frame with every marker lost: the rows keep their times
+    (tmp_path / "skips.trc").write_text("\n".join(header + rows[:20] + rows[23:]))
+    got = read_capture(tmp_path / "skips.trc")
+    assert len(got) == len(take) and np.isnan(got.xyz[20:23]).all()
+    np.testing.assert_allclose(got.xyz[23:], want[23:], atol=1e-6, equal_nan=True)
+
+
+@pytest.mark.parametrize(
+    ("lines", "message"),
+    [
+        (lambda h, r: [*h, *r, "", "end of take"], r"bad\.trc, line 727: could not convert"),
+        (lambda h, r: [*h, *r, "end of take"], r"bad\.trc, line 726: could not convert"),
+        (
+            lambda h, r: [*h, *r[:5], "", *r[5:]],
+            r"bad\.trc, line 11: a blank line among the frames",
+        ),
+        (lambda h, r: [*h, *r[:3], r[3] + "\t1.0"], r"bad\.trc, line 9: 168 fields, expected"),
+        (lambda h, r: [*h, r[1], r[0]], r"bad\.trc, line 7: frame number 1 after frame 2"),
+        (lambda h, r: [*h, *r[:100]], r"bad\.trc: truncated: the header declares 720 frames"),
+        (lambda h, r: [h[0].replace("\t4\t", "\t2\t"), *h[1:], *r], r"line 1: PathFileType 2"),
+        (lambda h, r: ["Frame#", *h[1:], *r], r"line 1: a TRC file starts with PathFileType"),
+        (lambda h, r: [*h[:3], "Frame#\tTime", h[4], *r], r"line 4: no marker names"),
+        (
+            lambda h, r: [*h, r[0], "9000\t" + r[1].split("\t", 1)[1]],
+            r"frames 1 to 9000 in only 2 rows",
+        ),
+    ],
+)
+def test_a_trc_that_cannot_be_trusted_is_refused_by_its_line(tmp_path, take, lines, message):
+    text = _trc_lines(tmp_path / "take.trc", take)
+    (tmp_path / "bad.trc").write_text("\n".join(lines(text[:5], text[5:])) + "\n")
+    with pytest.raises(CaptureError, match=message):
+        read_capture(tmp_path / "bad.trc")
+
+
 def test_other_marker_names_through_a_mapping(tmp_path, take):
     theirs = [f"sub_{n.lower()}" for n in MARKERS]
     path = _csv(tmp_path / "theirs.csv", take, names=theirs)
@@ -263,6 +340,10 @@ def test_bad_input_exits_2_and_leaves_no_output(tmp_path, take):
     assert done.returncode == 2 and "extension must be one of" in done.stderr
     done = _retarget("solve", str(capture), "-o", str(out), "--neutral-frame", str(len(take) + 5))
     assert done.returncode == 2 and f"frames 1 to {len(take)}" in done.stderr
+    lines = _trc_lines(tmp_path / "take.trc", take)
+    (tmp_path / "junk.trc").write_text("\n".join([*lines, "", "exported by hand"]) + "\n")
+    done = _retarget("solve", str(tmp_path / "junk.trc"), "-o", str(out))
+    assert done.returncode == 2 and f"junk.trc, line {len(lines) + 2}: could not" in done.stderr
     assert not out.exists() and not list(tmp_path.glob(".x.csv*"))
     assert _retarget("--help").returncode == 0
 

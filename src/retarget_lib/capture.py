@@ -8,7 +8,9 @@ of a ``MOCAP_rotated`` file.
 * ``.txt``: IEMOCAP's ``MOCAP_rotated`` text (:func:`retarget_lib.iemocap.read_mocap`);
 * ``.c3d``: the standard binary file of optical capture, read with ``ezc3d``
   (units from ``POINT:UNITS``, rate from ``POINT:RATE``);
-* ``.trc``: Motion Analysis's tab-separated text (units and rate from its header);
+* ``.trc``: Motion Analysis's tab-separated text (units and rate from its header;
+  PathFileType 3 and 4, rows that leave out their empty cells, frame numbers
+  from any start, blank-separated fields; see :func:`_read_trc`);
 * ``.csv``: a header ``frame,time,<name>_x,<name>_y,<name>_z,...`` (or
   ``<name>:X`` style), one row per frame; units must be given.
 
@@ -258,33 +260,107 @@ def _long_points(path: Path, c: dict, data: np.ndarray) -> np.ndarray:
     return out
 
 
+TRC_PATH_TYPES = ("3", "4")
+"""The ``PathFileType`` values of the TRC files :func:`read_capture` reads (same layout)."""
+
+
+def _trc_cells(line: str) -> list[str]:
+    """A TRC line's fields: split at tabs, or at runs of blanks where the line has no tab."""
+    return line.split("\t") if "\t" in line else line.split()
+
+
 def _read_trc(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
-    lines = path.read_text().splitlines()
+    """A TRC file's marker names, points ``(T, M, 3)``, rate and units.
+
+    Its layout is five header lines (``PathFileType`` 3 or 4; the names of
+    the header values; their values; ``Frame#``, ``Time`` and the marker
+    names; the coordinate names), then a row per frame: its number, its time
+    and three coordinates per marker, empty where the marker was lost. Fields
+    are tab-separated, or separated by blanks in a file with no tab. A row
+    may leave out the empty cells at its end (Motion Analysis writes a frame
+    where every marker was lost as its number and time only), and blank
+    lines may come before and after the rows, not among them. Frames may be
+    numbered from any start; a frame number left out is a frame where every
+    marker is lost, so the rows keep their times.
+    """
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise CaptureError(f"{path}: not a text file, so not a TRC file") from None
     if len(lines) < 5:
         raise CaptureError(
             f"{path}: a TRC file has 5 header lines, this one has {len(lines)} lines"
         )
-    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    kind = _trc_cells(lines[0])
+    if not kind or kind[0].strip() != "PathFileType":
+        raise CaptureError(
+            f"{path}, line 1: a TRC file starts with PathFileType, not {lines[0][:40]!r}"
+        )
+    if len(kind) > 1 and kind[1].strip() not in TRC_PATH_TYPES:
+        raise CaptureError(
+            f"{path}, line 1: PathFileType {kind[1].strip()}; the types read are {', '.join(TRC_PATH_TYPES)}"
+        )
+    keys, values = _trc_cells(lines[1]), _trc_cells(lines[2])
     header = dict(zip((k.strip() for k in keys), (v.strip() for v in values), strict=False))
     try:
         rate = float(header.get("DataRate") or header["CameraRate"])
     except (KeyError, ValueError):
         raise CaptureError(f"{path}, line 3: no DataRate in the header") from None
-    names = [n for n in lines[3].split("\t")[2:] if n.strip()]
-    rows = []
-    for number, line in enumerate(lines[5:], start=6):
+    names = [n.strip() for n in _trc_cells(lines[3])[2:] if n.strip()]
+    if not names:
+        raise CaptureError(f"{path}, line 4: no marker names after Frame# and Time")
+    width = 2 + 3 * len(names)
+    numbered = [(k, line) for k, line in enumerate(lines[5:], start=6)]
+    while numbered and not numbered[0][1].strip():  # blank lines before the first frame
+        numbered.pop(0)
+    while numbered and not numbered[-1][1].strip():  # and after the last
+        numbered.pop()
+    frames: list[int] = []
+    rows: list[list[float]] = []
+    blank = 0  # the number of a blank line after the last frame read, if any
+    for number, line in numbered:
         if not line.strip():
+            blank = blank or number
             continue
-        cells = line.split("\t")
-        if len(cells) < 2 + 3 * len(names):
+        cells = [c.strip() for c in _trc_cells(line)]
+        if len(cells) < 2 or any(cells[width:]):
             raise CaptureError(
-                f"{path}, line {number}: {len(cells)} fields, expected {2 + 3 * len(names)}"
+                f"{path}, line {number}: {len(cells)} fields, expected the frame number, the "
+                f"time and up to {width - 2} coordinates ({len(names)} markers)"
             )
         try:
-            rows.append([float(v) if v.strip() else np.nan for v in cells[2 : 2 + 3 * len(names)]])
+            frame = float(cells[0])
+            coords = [float(v) if v else np.nan for v in cells[2:width]]
         except ValueError as e:
             raise CaptureError(f"{path}, line {number}: {e}") from None
-    xyz = np.array(rows, dtype=np.float64).reshape(len(rows), len(names), 3)
+        if frame != int(frame) or (frames and frame <= frames[-1]):
+            after = f" after frame {frames[-1]}" if frames else ""
+            raise CaptureError(
+                f"{path}, line {number}: frame number {cells[0]}{after}; frames are whole "
+                "numbers, each above the one before"
+            )
+        if blank:  # what follows a blank line reads as a frame: the blank line is misplaced
+            raise CaptureError(f"{path}, line {blank}: a blank line among the frames")
+        frames.append(int(frame))
+        rows.append(coords + [np.nan] * (width - 2 - len(coords)))
+    if not rows:
+        return names, np.zeros((0, len(names), 3)), rate, header.get("Units")
+    span = frames[-1] - frames[0] + 1
+    if span > 4 * len(rows):
+        raise CaptureError(
+            f"{path}: frames {frames[0]} to {frames[-1]} in only {len(rows)} rows: more frames "
+            "left out than written, so the frame numbers cannot be trusted"
+        )
+    declared = header.get("NumFrames", "")
+    if declared.isdigit() and span < int(declared):
+        raise CaptureError(
+            f"{path}: truncated: the header declares {declared} frames, the file holds {span}"
+        )
+    xyz = np.full((span, len(names), 3), np.nan)
+    xyz[np.array(frames) - frames[0]] = np.array(rows, dtype=np.float64).reshape(
+        len(rows), len(names), 3
+    )
+    xyz[np.isnan(xyz).any(axis=2)] = np.nan  # a marker with a coordinate missing is lost
     return names, xyz, rate, header.get("Units")
 
 
