@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # README command 2: every check CI runs, set-up included.
-#   1. ruff (lint and format), mypy over src/   2. pytest over tests/ (but tests/browser)
-#      on two workers, under coverage, and the core modules' branch coverage against
-#      its floor (scripts/core_coverage.py)
+#   1. ruff (lint and format); mypy over src/, beside
+#   2. pytest over tests/ (but tests/browser) on two workers, under coverage, and the
+#      core modules' branch coverage against its floor (scripts/core_coverage.py)
 #   3. nbval over every chapter, in two lanes side by side: the second runs those
 #      showing RNN results (and retarget, which balances the lanes) as another kind
 #      of CPU would (scripts/other_machine.py), so that their stored outputs are
@@ -10,7 +10,7 @@
 #   4. the retrain check: the cheapest record of each chapter retrained from scratch
 #      and compared with the store (scripts/retrain.py --sample), beside
 #   5. the book build, warnings as errors, and Chromium on the built book
-#      (tests/browser/test_built_book.py: every page, links, images, a player)
+#      (tests/browser/test_built_book.py: every page, links, images, a player), then
 #   6. Chromium on the chapters with live players, run in JupyterLab
 #      (tests/browser/test_lab.py, through bash scripts/lab.sh)
 # Everything generated that a chapter or a test reads (sessions, corpora, compiled
@@ -56,12 +56,12 @@ stage() {
 lint() {
     stage "ruff" "$VENV/bin/ruff" check src tests benchmarks scripts
     stage "ruff format" "$VENV/bin/ruff" format --check src tests benchmarks scripts
-    stage "mypy" "$VENV/bin/mypy" src
 }
 if [ "$QUICK" -eq 1 ]; then
     start=$SECONDS
     stage "set-up" bash "$ROOT/scripts/setup.sh"
     lint
+    stage "mypy" "$VENV/bin/mypy" src
     stage "unit tests not marked slow" "$VENV/bin/pytest" -q -p no:cacheprovider -m "not slow" \
         --ignore=tests/browser tests
     mapfile -t changed < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --changed)
@@ -85,13 +85,21 @@ rm -rf "$RETARGET_CACHE"
 mkdir -p "$RETARGET_CACHE"
 stage "set-up" bash "$ROOT/scripts/setup.sh" --browser
 lint
+# mypy (one core, half a minute from a fresh clone) runs beside the unit tests; its
+# verdict is a stage of its own after them.
+mkdir -p "$ROOT/_build"
+"$VENV/bin/mypy" src > "$ROOT/_build/mypy.log" 2>&1 &
+mypy_pid=$!
+mypy_verdict() { local rc=0; wait "$mypy_pid" || rc=$?; cat "$ROOT/_build/mypy.log"; return "$rc"; }
 read -r -a one_thread < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --one-thread)
 # Two workers, one thread each (most tests use one core; torch and BLAS would
-# otherwise fight over both), each test file on one worker in its order.
+# otherwise fight over both), each test file on one worker in its order but for
+# the tests marked alone, the files with slow tests first (tests/conftest.py).
 stage "unit tests, with branch coverage" env "${one_thread[@]}" COVERAGE_FILE="$ROOT/_build/.coverage" \
-    "$VENV/bin/pytest" -q -p no:cacheprovider -n 2 --dist loadfile --cov=retarget_lib \
+    "$VENV/bin/pytest" -q -p no:cacheprovider -n 2 --dist loadgroup --cov=retarget_lib \
     --cov-branch --cov-report= --ignore=tests/browser --durations=25 \
     --junitxml="$ROOT/_build/unit-junit.xml" tests
+stage "mypy, run beside the unit tests" mypy_verdict
 stage "core coverage floor" "$VENV/bin/python" "$ROOT/scripts/core_coverage.py" --data "$ROOT/_build/.coverage"
 mapfile -t plain < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --lane 1)
 mapfile -t rnn < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --lane 2)
@@ -135,22 +143,26 @@ book_and_its_pages() {
     "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet &&
         "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser/test_built_book.py
 }
-retrain_beside_the_book() {
-    # The retrain check (torch, on one thread) beside the book build and the built
-    # book's browser test (Sphinx, then Chromium serving and drawing pages), which
-    # leave most of a core free; each writes its own log, shown when both are done.
-    local retrain_rc=0 book_rc=0 retrain_pid
+retrain_beside_the_browsers() {
+    # The retrain check (torch, on one thread, about five minutes) beside the book
+    # build and the built book's browser test (Sphinx, then Chromium serving and
+    # drawing pages, which leave most of a core free), then the chapters in
+    # JupyterLab; each writes its own log, shown when all are done.
+    local retrain_rc=0 book_rc=0 lab_rc=0 retrain_pid
     env "${one_thread[@]}" "$VENV/bin/python" "$ROOT/scripts/retrain.py" --sample \
         > "$ROOT/_build/retrain.log" 2>&1 &
     retrain_pid=$!
     book_and_its_pages > "$ROOT/_build/book.log" 2>&1 || book_rc=$?
+    "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser/test_lab.py \
+        > "$ROOT/_build/lab.log" 2>&1 || lab_rc=$?
     wait "$retrain_pid" || retrain_rc=$?
     echo "--- the retrain check:"; cat "$ROOT/_build/retrain.log"
     echo "--- the book build, and its pages in Chromium:"; cat "$ROOT/_build/book.log"
-    [ "$retrain_rc" -eq 0 ] && [ "$book_rc" -eq 0 ]
+    echo "--- the chapters in JupyterLab, in Chromium:"; cat "$ROOT/_build/lab.log"
+    [ "$retrain_rc" -eq 0 ] && [ "$book_rc" -eq 0 ] && [ "$lab_rc" -eq 0 ]
 }
-stage "retrain check, beside the book build and its pages in the browser" retrain_beside_the_book
-stage "browser: the chapters in JupyterLab" "$VENV/bin/pytest" -q -p no:cacheprovider tests/browser/test_lab.py
+stage "retrain check, beside the book build, its pages and the chapters in JupyterLab" \
+    retrain_beside_the_browsers
 if [ "$(stored)" != "$stored_before" ]; then
     echo "!! the run changed stored outputs (book/ or results/), which it must only compare:"
     diff <(echo "$stored_before") <(stored) || true

@@ -75,6 +75,26 @@ def _reason(report: pytest.TestReport) -> str:
     return text.removeprefix("Skipped: ")
 
 
+ALONE = "alone"
+"""The mark of a test that shares nothing with the others of its file, in state or in order."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Groups for the test command's workers (``pytest -n 2 --dist loadgroup``), longest first.
+
+    Each file's tests run on one worker in their order (a file's tests may share
+    a module fixture or read what an earlier one wrote), but for those marked
+    :data:`ALONE`, which may run on any worker. Files holding a test marked
+    ``slow`` are handed out first, so that the long ones do not start last
+    and leave one core idle at the end; the order within a file is kept.
+    """
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)  # stable: each file's order kept
+    for item in items:
+        group = item.nodeid if item.get_closest_marker(ALONE) else str(item.path.name)
+        item.add_marker(pytest.mark.xdist_group(group))
+
+
 def pytest_runtest_logreport(report: pytest.TestReport) -> None:
     if report.skipped:
         _skipped.append(report)

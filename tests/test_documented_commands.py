@@ -107,14 +107,21 @@ def _runs() -> dict[str, tuple[str, list[str]]]:
 RUNS = _runs()
 
 
+def _on_takes(run: str) -> bool:
+    """Whether ``run`` reads or writes the takes' folder (those run in the pages' order, together)."""
+    return "take." in run
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("run", RUNS)
-def test_a_documented_command_runs(run, takes):
+@pytest.mark.parametrize(
+    "run", [r if _on_takes(r) else pytest.param(r, marks=pytest.mark.alone) for r in RUNS]
+)
+def test_a_documented_command_runs(run, request):
     page, args = RUNS[run]
     slow = _slow(run)
     if any(a.startswith("[") for a in args):
         pytest.fail(f"{page}: {run!r} has a placeholder but is not among the slow commands")
-    here = takes if "take." in run else ROOT
+    here = request.getfixturevalue("takes") if _on_takes(run) else ROOT
     env = {**ENVIRONMENT, "PYTHONWARNINGS": "ignore"}
     done = subprocess.run(
         args, cwd=here, env=env, capture_output=True, text=True, timeout=120, check=False
