@@ -22,6 +22,7 @@ from retarget_lib.characters import load_character, scan_controls
 from retarget_lib.export import (
     LIVE_LINK_FACE,
     WeightsFileError,
+    fill_untracked,
     live_link_controls,
     live_link_matrix,
     read_weights_csv,
@@ -352,14 +353,19 @@ def test_live_link_face_csv_has_the_apps_layout_and_reads_back(tmp_path):
     controls = np.random.default_rng(1).random((300, 53))
     controls[:, CONTROL["browInnerUp_R"]] = controls[:, CONTROL["browInnerUp_L"]]  # one ARKit shape
     controls[:, CONTROL["cheekPuff_R"]] = controls[:, CONTROL["cheekPuff_L"]]
-    path = write_live_link_csv(tmp_path / "take.csv", np.arange(300) / 120, controls, 120.0)
+    path = write_live_link_csv(tmp_path / "take.csv", np.arange(300) / 120, controls)
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
-    assert header[:2] == ["Timecode", "BlendShapeCount"] and len(header) == 63
+    assert header[:2] == ["Timecode", "BlendshapeCount"] and len(header) == 63  # the app's
     assert header[2:5] == ["EyeBlinkLeft", "EyeLookDownLeft", "EyeLookInLeft"]
     assert header[53] == "TongueOut" and header[-1] == "RightEyeRoll"
     first, last = lines[1].split(","), lines[-1].split(",")
-    assert first[:2] == ["00:00:00:00.000", "61"] and last[0] == "00:00:02:59.000"
+    # frames on the app's base of 60 a second, whatever the take's rate: 120 fps halves them
+    assert first[:2] == ["00:00:00:00.000", "61"] and last[0] == "00:00:02:29.500"
+    assert (
+        lines[2].split(",")[0] == "00:00:00:00.500"
+        and lines[121].split(",")[0] == "00:00:01:00.000"
+    )
     assert float(first[2]) == pytest.approx(controls[0, CONTROL["eyeBlink_L"]], abs=1e-8)
     column = dict(
         zip(LIVE_LINK_FACE, np.array([r.split(",")[2:] for r in lines[1:]], float).T, strict=True)
@@ -368,7 +374,7 @@ def test_live_link_face_csv_has_the_apps_layout_and_reads_back(tmp_path):
         column["BrowInnerUp"], controls[:, CONTROL["browInnerUp_L"]], atol=1e-8
     )
     assert not column["TongueOut"].any() and not column["HeadYaw"].any()
-    time, back, names = read_weights_csv(path)  # the rate from the frame numbers: 120
+    time, back, names = read_weights_csv(path)  # the frames at the app's base of 60
     assert names == ARKIT_NAMES
     np.testing.assert_allclose(time, np.arange(300) / 120, atol=1e-9)
     np.testing.assert_allclose(back, controls, atol=1e-8)
@@ -377,7 +383,7 @@ def test_live_link_face_csv_has_the_apps_layout_and_reads_back(tmp_path):
     np.testing.assert_allclose(kept[np.ix_(inner, inner)], 0.5)
     assert np.trace(kept) == 53 - 4 * 0.5
     with pytest.raises(ValueError, match=r"controls \(T, 53\)"):
-        write_live_link_csv(tmp_path / "bad.csv", np.arange(3), np.zeros((2, 53)), 120.0)
+        write_live_link_csv(tmp_path / "bad.csv", np.arange(3), np.zeros((2, 53)))
 
 
 def test_a_weights_csv_that_cannot_be_read_names_the_file_and_line(tmp_path):
@@ -400,10 +406,110 @@ def test_a_weights_csv_that_cannot_be_read_names_the_file_and_line(tmp_path):
     (tmp_path / "word.csv").write_text("\n".join([lines[0], "0," + ",".join(["x"] * 14)]) + "\n")
     with pytest.raises(WeightsFileError, match=r"word\.csv, line 2: could not convert"):
         read_weights_csv(tmp_path / "word.csv")
-    live = write_live_link_csv(tmp_path / "live.csv", np.arange(5) / 60, np.zeros((5, 53)), 60.0)
-    with pytest.raises(WeightsFileError, match="under a second does not show its frame rate"):
-        read_weights_csv(live)
-    assert read_weights_csv(live, fps=60.0)[0][-1] == pytest.approx(4 / 60)
+    live = write_live_link_csv(tmp_path / "live.csv", np.arange(5) / 30, np.zeros((5, 53)))
+    assert read_weights_csv(live)[0][-1] == pytest.approx(4 / 30)  # under a second: the app's base
+    assert read_weights_csv(live, fps=30.0)[0][-1] == pytest.approx(8 / 30)  # --fps overrides it
+
+
+def _accessor(gltf: pygltflib.GLTF2, index: int) -> np.ndarray:
+    """The float32 values of a ``.glb``'s accessor ``index``."""
+    acc = gltf.accessors[index]
+    view = gltf.bufferViews[acc.bufferView]
+    offset = view.byteOffset + (acc.byteOffset or 0)
+    return np.frombuffer(gltf.binary_blob(), dtype="<f4", count=acc.count, offset=offset)
+
+
+def _app_take(tmp_path: Path, rows: int = 240) -> tuple[list[str], np.ndarray]:
+    """The lines of a Live Link Face CSV of ``rows`` frames at 60 fps, and its controls."""
+    controls = np.random.default_rng(2).uniform(0.1, 0.9, (rows, 53))
+    controls[:, CONTROL["browInnerUp_R"]] = controls[:, CONTROL["browInnerUp_L"]]
+    controls[:, CONTROL["cheekPuff_R"]] = controls[:, CONTROL["cheekPuff_L"]]
+    path = write_live_link_csv(
+        tmp_path / "app.csv", np.arange(rows) / 60, controls, "17:21:38:03.000"
+    )
+    return path.read_text().splitlines(), controls
+
+
+def test_live_link_face_files_as_the_app_writes_them(tmp_path):
+    lines, controls = _app_take(tmp_path)
+    assert lines[1].startswith("17:21:38:03.000,61,") and lines[58].startswith("17:21:39:00.000,")
+    old = [lines[0].replace("BlendshapeCount", "BlendShapeCount"), *lines[1:]]  # older apps
+    (tmp_path / "old.csv").write_text("\n".join(old) + "\n")
+    for name in ("app.csv", "old.csv"):
+        time, back, names = read_weights_csv(tmp_path / name)
+        assert names == ARKIT_NAMES
+        np.testing.assert_allclose(time - time[0], np.arange(240) / 60, atol=1e-9)
+        np.testing.assert_allclose(back, controls, atol=1e-8)
+    # tracking lost for three frames (the app writes the timecode and a count of 0), two frames
+    # dropped (their timecodes skip), and ARKit's overshoot of 1.0033 on one value
+    rows = [r.split(",") for r in lines[1:]]
+    for k in (50, 51, 52):
+        rows[k] = [rows[k][0], "0"]
+    column = 2 + LIVE_LINK_FACE.index("JawOpen")
+    rows[100][column] = "1.0033"
+    kept = [r for k, r in enumerate(rows) if k not in (150, 151)]
+    text = "\n".join([lines[0], *(",".join(r) for r in kept)]) + "\n"
+    (tmp_path / "real.csv").write_text(text)
+    with pytest.warns(UserWarning, match=r"real\.csv: 1 values in 1 frames lay just outside 0-1"):
+        time, back, _ = read_weights_csv(tmp_path / "real.csv")
+    assert len(time) == 238 and np.isnan(back[50:53]).all() and not np.isnan(back[53:]).any()
+    assert back[100, CONTROL["jawOpen"]] == 1.0
+    np.testing.assert_allclose(time[150] - time[149], 3 / 60)  # the dropped frames' time kept
+    filled, lost = fill_untracked(time, back)
+    assert lost == 3
+    np.testing.assert_allclose(filled[51], (back[49] + back[53]) / 2, atol=1e-9)  # interpolated
+    held, _ = fill_untracked(time[50:], back[50:])  # lost at the start: held at the first tracked
+    np.testing.assert_allclose(held[:3], np.repeat(back[53:54], 3, axis=0))
+    # beyond the slack, out of order, or never tracked: refused, naming the file and the line
+    rows[100][column] = "1.2"
+    (tmp_path / "far.csv").write_text("\n".join([lines[0], *(",".join(r) for r in rows)]))
+    with pytest.raises(WeightsFileError, match=r"far\.csv: weights must lie in 0-1"):
+        read_weights_csv(tmp_path / "far.csv")
+    swapped = [lines[0], lines[2], lines[1], *lines[3:]]
+    (tmp_path / "order.csv").write_text("\n".join(swapped))
+    with pytest.raises(WeightsFileError, match=r"order\.csv, line 3: its timecode does not come"):
+        read_weights_csv(tmp_path / "order.csv")
+    (tmp_path / "lost.csv").write_text(
+        "\n".join([lines[0], "17:21:38:03.000,0", "17:21:38:04.000,0"])
+    )
+    with pytest.raises(WeightsFileError, match=r"lost\.csv: the app lost the face in every frame"):
+        read_weights_csv(tmp_path / "lost.csv")
+
+
+def test_timecodes_count_sixty_a_second_from_the_start_given():
+    from retarget_lib.export import live_link_timecodes
+
+    assert live_link_timecodes(np.array([0.0, 1 / 120, 0.5, 1.0, 3600.0])) == [
+        "00:00:00:00.000", "00:00:00:00.500", "00:00:00:30.000", "00:00:01:00.000",
+        "01:00:00:00.000",
+    ]  # fmt: skip
+    assert live_link_timecodes(np.array([0.0, 1 / 60]), "00:59:59:59.000") == [
+        "00:59:59:59.000", "01:00:00:00.000",
+    ]  # fmt: skip
+    with pytest.raises(ValueError, match="its frames run from 00 to 59"):
+        live_link_timecodes(np.zeros(1), "00:00:00:60.000")
+    with pytest.raises(ValueError, match="start timecode: timecode '1:2' is not HH:MM:SS:FF"):
+        live_link_timecodes(np.zeros(1), "1:2")
+
+
+@pytest.mark.slow
+def test_render_keeps_the_apps_dropped_frames_and_fills_its_lost_ones(tmp_path):
+    lines, _ = _app_take(tmp_path, rows=120)
+    rows = [r.split(",") for r in lines[1:]]
+    rows[10] = [rows[10][0], "0"]
+    kept = [r for k, r in enumerate(rows) if k not in (60, 61)]
+    (tmp_path / "take.csv").write_text("\n".join([lines[0], *(",".join(r) for r in kept)]) + "\n")
+    out = tmp_path / "take.glb"
+    done = _retarget("render", str(tmp_path / "take.csv"), "-o", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "118 frames at 60 fps; 1 frames where the app lost the face interpolated" in done.stderr
+    gltf = pygltflib.GLTF2().load(str(out))
+    sampler = gltf.animations[0].samplers[0]
+    keys = _accessor(gltf, sampler.input)
+    np.testing.assert_allclose(keys[59:61], [59 / 60, 62 / 60], atol=1e-6)  # the gap kept
+    assert not np.isnan(_accessor(gltf, sampler.output)).any()
+    bad = _retarget("render", str(tmp_path / "take.csv"), "--start-timecode", "0:0", "-o", str(out))
+    assert bad.returncode == 2 and "--start-timecode" in bad.stderr
 
 
 @pytest.mark.slow

@@ -52,6 +52,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -193,6 +194,17 @@ def _character(args: argparse.Namespace, names: tuple[str, ...]):
             f"--character {args.character}: the 53 ARKit controls exist on 'scan' only"
         )
     return scan_controls()
+
+
+def _start_timecode(text: str) -> str:
+    """``--start-timecode``, checked before any work (argparse exits 2 naming it otherwise)."""
+    from .export import live_link_timecodes
+
+    try:
+        live_link_timecodes(np.zeros(1), text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
 
 
 def _character_name(args: argparse.Namespace) -> str:
@@ -365,16 +377,19 @@ def _write(
     names = _names(args.shapes)
     suffix = out.suffix.lower()
     if suffix == ".csv" and args.shapes == "arkit":
-        write_live_link_csv(out, time_s, weights, fps)
+        write_live_link_csv(out, time_s, weights, args.start_timecode)
     elif suffix == ".csv":
         write_weights_csv(out, time_s, weights, args.scale)
     elif suffix == ".glb":
-        write_glb(out, _character(args, names), weights, fps)
+        write_glb(out, _character(args, names), weights, fps, times=time_s)
     else:
         from .cache import written_atomically
         from .render import render_sequence, write_mp4
 
         step = max(1, round(fps / args.video_fps))
+        even = time_s[0] + np.arange(0.0, time_s[-1] - time_s[0] + 0.5 / fps, 1.0 / fps)
+        if len(even) != len(time_s) or not np.allclose(even, time_s, rtol=0.0, atol=0.1 / fps):
+            weights = np.stack([np.interp(even, time_s, w) for w in weights.T], axis=1)
         frames = render_sequence(_character(args, names), weights[::step], (args.size, args.size),
                                  progress=not args.quiet)  # fmt: skip
         with written_atomically(out) as tmp:
@@ -383,15 +398,23 @@ def _write(
 
 
 def _render(args: argparse.Namespace) -> int:
-    from .export import read_weights_csv
+    from .export import fill_untracked, read_weights_csv
     from .facekit import ARKIT_NAMES
 
     outputs = list(args.output)
     _check_outputs(outputs, (".mp4", ".glb"))
-    time_s, weights, names = read_weights_csv(args.weights, args.fps)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        time_s, weights, names = read_weights_csv(args.weights, args.fps)
+    for warning in caught:
+        _say(args, f"warning: {warning.message}")
+    weights, lost = fill_untracked(time_s, weights)
     args.shapes = "arkit" if names == ARKIT_NAMES else "thesis"
     fps = 1.0 / float(np.median(np.diff(time_s))) if len(time_s) > 1 else args.video_fps
     _write_all(args, outputs, time_s, weights, fps)
+    filled = f"; {lost} frames where the app lost the face interpolated" if lost else ""
+    _say(args, f"{args.weights} -> {', '.join(map(str, outputs))}: {len(time_s)} frames "
+               f"at {fps:.4g} fps{filled}")  # fmt: skip
     return 0
 
 
@@ -431,6 +454,10 @@ def parser() -> argparse.ArgumentParser:
                        help="CSV weights on Unity's 0-100 (default) or 0-1")  # fmt: skip
         p.add_argument("--size", type=int, default=256, help="video frame size in pixels")
         p.add_argument("--video-fps", type=float, default=30.0, help="video frame rate")
+        p.add_argument("--start-timecode", default="00:00:00:00.000", metavar="HH:MM:SS:FF.mmm",
+                       type=_start_timecode,
+                       help="the first frame's timecode in a Live Link Face CSV (default 0; "
+                            "frames on the app's base of 60 a second)")  # fmt: skip
         p.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
 
     info = sub.add_parser("info", help="markers, frames, rate, units and gaps of a capture")

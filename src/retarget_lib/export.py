@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import struct
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -65,9 +66,18 @@ def read_weights_csv(
     names: the thesis's 14 (``(T, 14)``; a 0-100 file is recognised by a
     value above 1) or the face model's 53 controls (``(T, 53)``, each
     split control taking its ARKit shape's value). A Live Link Face
-    timecode counts frames at a rate it does not state: ``fps``, or one
-    more than the largest frame number where the take crosses a second.
-    Raises :class:`WeightsFileError` naming the file and the line.
+    timecode counts frames on the app's base of 60 a second (``FF`` from 00
+    to 59, the part of a frame after the dot), whatever the take's rate; a
+    file whose frame numbers pass 59 counts them at one more than its
+    largest (as this library wrote them before it followed the app); ``fps``
+    overrides both.
+
+    Live Link Face files are read as the app writes them: either spelling
+    of the count's column (``BlendShapeCount``, ``BlendshapeCount``); a row
+    of a frame where the app lost the face (``timecode,0``) is a row of NaN
+    (:func:`fill_untracked` fills them); values up to
+    :data:`LIVE_LINK_SLACK` outside 0-1 are clipped with a warning that
+    says how many. Raises :class:`WeightsFileError` naming the file and the line.
     """
     from .facekit import ARKIT_NAMES
 
@@ -79,7 +89,9 @@ def read_weights_csv(
     if len(lines) < 2:
         raise WeightsFileError(f"{path}: expected a header and at least one row of weights")
     header = lines[0].split(",")
-    live_link = header == ["Timecode", "BlendShapeCount", *LIVE_LINK_FACE]
+    live_link = header[2:] == list(LIVE_LINK_FACE) and header[:2] in (
+        ["Timecode", "BlendShapeCount"], ["Timecode", "BlendshapeCount"],
+    )  # fmt: skip
     if not live_link and header != ["time", *BLENDSHAPES]:
         raise WeightsFileError(
             f"{path}, line 1: expected the header of `retarget solve`: time,{','.join(BLENDSHAPES)} "
@@ -89,6 +101,10 @@ def read_weights_csv(
     for i, line in enumerate(lines[1:], start=2):
         cells = line.split(",")
         try:
+            if live_link and len(cells) == 2 and cells[1].strip() == "0":  # the face was lost
+                stamps.append(_timecode(cells[0]))
+                rows.append([np.nan] * len(LIVE_LINK_FACE))
+                continue
             if len(cells) != len(header):
                 raise ValueError(f"{len(cells)} values where the header has {len(header)}")
             stamps.append(_timecode(cells[0]) if live_link else (float(cells[0]), 0.0))
@@ -96,25 +112,60 @@ def read_weights_csv(
         except ValueError as e:
             raise WeightsFileError(f"{path}, line {i}: {e}") from None
     values, stamp = np.array(rows), np.array(stamps)
-    if not np.isfinite(values).all():
+    tracked = ~np.isnan(values).all(axis=1) if live_link else np.ones(len(values), bool)
+    if not tracked.any():
+        raise WeightsFileError(f"{path}: the app lost the face in every frame: no weights")
+    if not np.isfinite(values[tracked]).all():
         raise WeightsFileError(f"{path}: the weights must be finite numbers")
     if live_link:
-        crosses = stamp[:, 0].max() > stamp[:, 0].min()
-        rate = fps or (float(stamp[:, 1].max() // 1 + 1) if crosses else None)
-        if rate is None:
-            raise WeightsFileError(
-                f"{path}: a take under a second does not show its frame rate; give it"
-            )
+        largest = float(stamp[:, 1].max() // 1)
+        rate = fps or (largest + 1 if largest >= LIVE_LINK_FPS else LIVE_LINK_FPS)
         time = stamp[:, 0] + stamp[:, 1] / rate
+        if np.any(np.diff(time) <= 0):
+            back = int(np.argmax(np.diff(time) <= 0)) + 3  # the file's line of the row
+            raise WeightsFileError(
+                f"{path}, line {back}: its timecode does not come after the one before"
+            )
+        kept = values[tracked]
+        if kept.min() < -LIVE_LINK_SLACK or kept.max() > 1.0 + LIVE_LINK_SLACK:
+            raise WeightsFileError(
+                f"{path}: weights must lie in 0-1 (those up to {LIVE_LINK_SLACK} beyond are clipped)"
+            )
+        outside = (values < 0.0) | (values > 1.0)
+        if outside.any():
+            warnings.warn(
+                f"{path}: {int(outside.sum())} values in {int(outside.any(axis=1).sum())} frames "
+                "lay just outside 0-1 and were clipped",
+                stacklevel=2,
+            )
+            values = np.clip(values, 0.0, 1.0)
         values = live_link_controls(values)
         names = ARKIT_NAMES
     else:
         time = stamp[:, 0]
         values = values / (100.0 if values.max() > 1.0 else 1.0)
         names = BLENDSHAPES
-    if values.min() < 0 or values.max() > 1.0:
+    if np.nanmin(values) < 0 or np.nanmax(values) > 1.0:
         raise WeightsFileError(f"{path}: weights must lie in 0-1 (or 0-100 for Unity's scale)")
     return time, values, names
+
+
+def fill_untracked(time: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, int]:
+    """``weights (T, K)`` with their NaN rows (frames where tracking was lost) filled, and how many.
+
+    A lost frame between two tracked ones takes the linear interpolation of
+    their weights at its ``time``; one before the first or after the last
+    tracked frame holds that frame's weights.
+    """
+    w = np.array(weights, dtype=np.float64)
+    lost = np.isnan(w).all(axis=1)
+    if lost.all():
+        raise ValueError("fill_untracked: no frame was tracked")
+    if lost.any():
+        t = np.asarray(time, dtype=np.float64)
+        for k in range(w.shape[1]):
+            w[lost, k] = np.interp(t[lost], t[~lost], w[~lost, k])
+    return w, int(lost.sum())
 
 
 def _timecode(code: str) -> tuple[float, float]:
@@ -158,8 +209,15 @@ LIVE_LINK_FACE: tuple[str, ...] = (
     "NoseSneerRight", "TongueOut", "HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw",
     "LeftEyePitch", "LeftEyeRoll", "RightEyeYaw", "RightEyePitch", "RightEyeRoll",
 )  # fmt: skip
-"""The columns of a Live Link Face CSV after ``Timecode`` and ``BlendShapeCount``: ARKit's 52
+"""The columns of a Live Link Face CSV after ``Timecode`` and ``BlendshapeCount``: ARKit's 52
 shapes in the app's order, then the head's and the eyes' rotations (61 in all)."""
+
+LIVE_LINK_FPS = 60.0
+"""The base on which Live Link Face's timecodes count frames, whatever the take's rate."""
+
+LIVE_LINK_SLACK = 0.05
+"""How far outside 0-1 a Live Link Face value may lie (ARKit's tracking overshoots a little)
+before the file is refused rather than clipped."""
 
 
 def live_link_matrix() -> np.ndarray:
@@ -198,16 +256,41 @@ def live_link_controls(columns: np.ndarray) -> np.ndarray:
     return np.asarray(columns)[:, np.argmax(live_link_matrix() > 0, axis=1)]
 
 
+def live_link_timecodes(time: np.ndarray, start: str = "00:00:00:00.000") -> list[str]:
+    """Live Link Face's timecodes ``HH:MM:SS:FF.mmm`` of times ``(T,)`` in seconds after ``start``.
+
+    The app counts frames on a 60 base whatever the take's rate: ``FF`` from
+    00 to 59, then the part of a frame after the dot, in thousandths (a
+    120 fps take's second frame is ``00:00:00:00.500``). ``start`` is the
+    first frame's timecode in the same convention.
+    """
+    try:
+        whole_s, frame = _timecode(start)
+    except ValueError as e:
+        raise ValueError(f"start timecode: {e}") from None
+    if not 0 <= frame < LIVE_LINK_FPS:
+        raise ValueError(f"start timecode {start!r}: its frames run from 00 to 59.999")
+    base = whole_s * LIVE_LINK_FPS + frame  # in 60ths of a second
+    ticks = np.rint((base + np.asarray(time, dtype=np.float64) * LIVE_LINK_FPS) * 1000)
+    frames, milli = np.divmod(ticks.astype(np.int64), 1000)
+    seconds, ff = np.divmod(frames, int(LIVE_LINK_FPS))
+    return [
+        f"{s // 3600:02d}:{s // 60 % 60:02d}:{s % 60:02d}:{f:02d}.{m:03d}"
+        for s, f, m in zip(seconds.tolist(), ff.tolist(), milli.tolist(), strict=True)
+    ]
+
+
 def write_live_link_csv(
-    path: str | Path, time: np.ndarray, controls: np.ndarray, fps: float
+    path: str | Path, time: np.ndarray, controls: np.ndarray, start: str = "00:00:00:00.000"
 ) -> Path:
     """Write the 53 control weights ``(T, 53)`` as a Live Link Face CSV; returns the path.
 
     The layout of the CSV that Epic's Live Link Face app exports (and
-    Unreal's importer, Blender and Maya add-ons read): ``Timecode`` as
-    ``HH:MM:SS:FF.fff`` (frames ``FF`` at ``fps``, the sub-frame after the
-    dot), ``BlendShapeCount`` (61), then the :data:`LIVE_LINK_FACE` columns
-    on 0-1 with eight decimals (:func:`live_link_matrix` maps the controls).
+    Unreal's importer, Blender and Maya add-ons read): ``Timecode``
+    (:func:`live_link_timecodes`, the first frame at ``start``),
+    ``BlendshapeCount`` (61, in the current app's spelling), then the
+    :data:`LIVE_LINK_FACE` columns on 0-1 with eight decimals
+    (:func:`live_link_matrix` maps the controls).
     """
     from .facekit import ARKIT_NAMES
 
@@ -215,20 +298,10 @@ def write_live_link_csv(
     t = np.asarray(time, dtype=np.float64)
     if w.ndim != 2 or t.shape != (len(w),):
         raise ValueError(f"time must be (T,) and controls (T, 53), got {t.shape} and {w.shape}")
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, got {fps}")
-    rate = round(fps)
-    frames = t * fps
-    whole = np.floor(frames + 1e-6)
-    sub = np.clip(frames - whole, 0.0, 0.999)
-    seconds, ff = np.divmod(whole.astype(np.int64), rate)
-    code = [
-        f"{s // 3600:02d}:{s // 60 % 60:02d}:{s % 60:02d}:{f:02d}.{round(1000 * u):03d}"
-        for s, f, u in zip(seconds.tolist(), ff.tolist(), sub.tolist(), strict=True)
-    ]
+    code = live_link_timecodes(t - t[0] if len(t) else t, start)
     count = np.full(len(w), str(len(LIVE_LINK_FACE)))
     return _write_csv(
-        Path(path), ("Timecode", "BlendShapeCount", *LIVE_LINK_FACE),
+        Path(path), ("Timecode", "BlendshapeCount", *LIVE_LINK_FACE),
         [np.array(code), count], w @ live_link_matrix(), "%.8f",
     )  # fmt: skip
 
@@ -238,7 +311,12 @@ def _gltf_axes(mm: np.ndarray) -> np.ndarray:
     return np.stack([mm[..., 0], mm[..., 2], -mm[..., 1]], axis=-1) / 1000.0
 
 
-def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: float = 120.0) -> bytes:
+def glb_bytes(
+    character: Character,
+    weights: np.ndarray | None = None,
+    fps: float = 120.0,
+    times: np.ndarray | None = None,
+) -> bytes:
     """The bytes of a ``.glb`` of ``character`` with ``weights (T, K)`` as its animation (see :func:`write_glb`)."""
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
@@ -293,8 +371,16 @@ def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: floa
         w = check_weights(weights, k).astype(np.float32)
         if w.ndim != 2 or len(w) < 1:
             raise ValueError(f"weights must be (T, {k}) with T >= 1, got {w.shape}")
-        times = (np.arange(len(w)) / fps).astype(np.float32)
-        t_acc = add(times, "SCALAR", _FLOAT, min=[float(times[0])], max=[float(times[-1])])
+        if times is None:
+            keys = (np.arange(len(w)) / fps).astype(np.float32)
+        else:
+            given = np.asarray(times, dtype=np.float64)
+            if given.shape != (len(w),) or np.any(np.diff(given) <= 0):
+                raise ValueError(
+                    f"times must be (T,) = ({len(w)},) and increasing, got shape {given.shape}"
+                )
+            keys = (given - given[0]).astype(np.float32)
+        t_acc = add(keys, "SCALAR", _FLOAT, min=[float(keys[0])], max=[float(keys[-1])])
         w_acc = add(w.reshape(-1), "SCALAR", _FLOAT)
         gltf["animations"] = [{
             "name": "retargeted",
@@ -316,9 +402,16 @@ def glb_bytes(character: Character, weights: np.ndarray | None = None, fps: floa
 
 
 def write_glb(
-    path: str | Path, character: Character, weights: np.ndarray | None = None, fps: float = 120.0
+    path: str | Path,
+    character: Character,
+    weights: np.ndarray | None = None,
+    fps: float = 120.0,
+    times: np.ndarray | None = None,
 ) -> Path:
     """Write ``character`` as a glTF 2.0 binary, its weights ``(T, K)`` animated at ``fps``; returns the path.
+
+    ``times (T,)`` in seconds, where given, are the key times instead (from
+    the first, which is 0), so that frames a take dropped stay where they were.
 
     Axes become glTF's (metres, +y up, the face towards +z); the morph
     targets are the character's K blendshapes in the order of its ``names``
@@ -326,7 +419,7 @@ def write_glb(
     :func:`~retarget_lib.characters.scan_controls`), named in
     ``meshes[0].extras.targetNames``.
     """
-    data = glb_bytes(character, weights, fps)
+    data = glb_bytes(character, weights, fps, times)
     path = Path(path)
     with written_atomically(path) as tmp:
         tmp.write_bytes(data)
