@@ -8,12 +8,14 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pygltflib
 import pytest
 import trimesh
+from raw_c3d import write_raw_c3d
 from scipy.spatial.transform import Rotation
 
 from retarget_lib import synth
@@ -209,10 +211,109 @@ def test_a_trc_that_cannot_be_trusted_is_refused_by_its_line(tmp_path, take, lin
         read_capture(tmp_path / "bad.trc")
 
 
+@pytest.mark.parametrize("processor", ["intel", "dec", "mips"])
+@pytest.mark.parametrize("scale", [-1.0, 0.01])
+def test_c3d_of_every_processor_and_storage_reads_alike(tmp_path, take, processor, scale):
+    short = take.take(slice(0, 90))
+    path = write_raw_c3d(tmp_path / "t.c3d", short.xyz, MARKERS, 120.0, processor=processor,
+                         scale=scale)  # fmt: skip
+    got = read_capture(path)
+    np.testing.assert_allclose(
+        got.xyz, short.xyz, atol=0.006 if scale > 0 else 1e-4, equal_nan=True
+    )
+    assert got.fps == 120.0 and len(got) == 90
+
+
+def test_c3d_as_capture_systems_write_it(tmp_path, take):
+    import c3d
+
+    short = take.take(slice(0, 90))
+    want = short.xyz.copy()
+    gaps = np.zeros((90, len(MARKERS)), bool)
+    gaps[10:14, MARKERS.index("LLID")] = True  # residual -1: the point is invalid
+    want[gaps] = np.nan
+    variants = {
+        # more labels than POINT:USED, as the c3d.org samples have
+        "labels.c3d": dict(labels=[*MARKERS, "EXTRA1", "EXTRA2"]),
+        # labels past the first group in POINT:LABELS2
+        "labels2.c3d": dict(labels2_from=30),
+        # header frame fields that disagree with POINT:FRAMES, which counts
+        "header.c3d": dict(header_frames=(1, 1000)),
+    }
+    for name, extra in variants.items():
+        labels = extra.pop("labels", MARKERS)
+        path = write_raw_c3d(tmp_path / name, short.xyz, labels, 120.0, invalid=gaps, **extra)
+        got = read_capture(path)
+        np.testing.assert_allclose(got.xyz, want, atol=1e-4, equal_nan=True, err_msg=name)
+        with path.open("rb") as handle, warnings.catch_warnings():  # the pure-Python reader
+            warnings.simplefilter("ignore")  # (which warns of what it finds odd) agrees
+            assert sum(1 for _ in c3d.Reader(handle).read_frames()) == len(got), name
+    # the points cut short of what POINT:FRAMES declares
+    whole = write_raw_c3d(tmp_path / "whole.c3d", short.xyz, MARKERS, 120.0).read_bytes()
+    (tmp_path / "cut.c3d").write_bytes(whole[: len(whole) - 20 * 55 * 16])
+    with pytest.raises(CaptureError, match=r"cut\.c3d: truncated: POINT:FRAMES declares 90 frames"):
+        read_capture(tmp_path / "cut.c3d")
+    (tmp_path / "text.c3d").write_text("not a C3D file\n" * 100)
+    with pytest.raises(
+        CaptureError, match=r"text\.c3d: not a readable C3D file \(ezc3d: .*c3d package"
+    ):
+        read_capture(tmp_path / "text.c3d")
+    short_labels = write_raw_c3d(tmp_path / "few.c3d", short.xyz, MARKERS[:40], 120.0)
+    with pytest.raises(
+        CaptureError, match=r"few\.c3d: POINT:LABELS .* names 40 markers, the data holds 55"
+    ):
+        read_capture(short_labels)
+
+
+def test_two_subjects_in_one_c3d(tmp_path, take):
+    short = take.take(slice(0, 60))
+    both = np.concatenate([short.xyz, short.xyz * 1.1 + [800.0, 0.0, 0.0]], axis=1)
+    labels = [f"Alice:{n}" for n in MARKERS] + [f"Bob:{n}" for n in MARKERS]
+    path = write_raw_c3d(tmp_path / "two.c3d", both, labels, 120.0, subjects=("Alice", "Bob"))
+    with pytest.raises(
+        CaptureError, match=r"two\.c3d: 2 subjects \(Alice, Bob\); pick one with --subject"
+    ):
+        read_capture(path)
+    np.testing.assert_allclose(
+        read_capture(path, subject="Bob").xyz, both[:, 55:], atol=1e-3, equal_nan=True
+    )
+    with pytest.raises(CaptureError, match=r"--subject Carol: its subjects are Alice, Bob"):
+        read_capture(path, subject="Carol")
+    info = _retarget("info", str(path))
+    assert info.returncode == 0, info.stderr
+    assert (
+        "110 markers" in info.stdout
+        and "subjects: Alice, Bob (pick one with --subject)" in info.stdout
+    )
+    assert "layout: not one `retarget solve` reads as it is" in info.stdout
+    chosen = _retarget("info", str(path), "--subject", "Alice")
+    assert (
+        "layout: IEMOCAP's 53 face markers and 2 of its 2 head markers; `retarget solve` reads it"
+        in chosen.stdout
+    )
+
+
+def test_info_describes_a_capture_that_is_not_a_face(tmp_path):
+    body = ["LASI", "RASI", "LPSI", "RPSI", "LKNE", "RKNE", "LANK", "RANK"]
+    xyz = np.random.default_rng(3).normal(0.0, 300.0, (50, len(body), 3))
+    xyz[5:9, 2] = np.nan
+    path = write_raw_c3d(tmp_path / "walk.c3d", xyz, body, 100.0)
+    info = _retarget("info", str(path))
+    assert info.returncode == 0, info.stderr
+    assert "walk.c3d: 50 frames at 100 fps (0.5 s), 8 markers, in mm" in info.stdout
+    assert "markers: LASI, RASI, LPSI, RPSI, LKNE, RKNE, LANK, RANK" in info.stdout
+    assert "missing marker-frames: 1.00 % (most: LPSI 8.00 %)" in info.stdout
+    assert "not a facial capture in IEMOCAP's layout" in info.stdout
+    out = tmp_path / "walk.csv"
+    done = _retarget("solve", str(path), "-o", str(out))
+    assert done.returncode == 2 and "none of its 8 markers (LASI, RASI" in done.stderr
+    assert "not a facial capture" in done.stderr and not out.exists()
+
+
 def test_other_marker_names_through_a_mapping(tmp_path, take):
     theirs = [f"sub_{n.lower()}" for n in MARKERS]
     path = _csv(tmp_path / "theirs.csv", take, names=theirs)
-    with pytest.raises(CaptureError, match=r"53 IEMOCAP face markers are missing.*--mapping"):
+    with pytest.raises(CaptureError, match=r"none of its 55 markers \(sub_ch1, .*--mapping"):
         read_capture(path, units="mm")
     (tmp_path / "map.json").write_text(json.dumps(dict(zip(theirs, MARKERS, strict=True))))
     toml = "[markers]\n" + "\n".join(f'{t} = "{n}"' for t, n in zip(theirs, MARKERS, strict=True))
@@ -253,7 +354,9 @@ def test_bad_files_are_named(tmp_path, take):
         )
     whole = write_c3d(tmp_path / "whole.c3d", take).read_bytes()
     (tmp_path / "cut.c3d").write_bytes(whole[: len(whole) // 3])
-    with pytest.raises(CaptureError, match=r"cut\.c3d: truncated: the header declares 720 frames"):
+    with pytest.raises(
+        CaptureError, match=r"cut\.c3d: truncated: POINT:FRAMES declares 720 frames"
+    ):
         read_capture(tmp_path / "cut.c3d")
     (tmp_path / "empty.trc").write_text("")
     with pytest.raises(CaptureError, match=r"empty\.trc: the file is empty"):
@@ -722,7 +825,7 @@ def test_the_rbfn_command_retargets_with_the_books_rbfn(tmp_path, take):
 
 
 EXTRAS_MODULES = ("pyrender", "jupyter_book", "sphinx_exercise", "ipykernel", "nbclient", "nbformat",
-                  "pytest", "nbval", "hypothesis", "mypy", "playwright", "c3d", "pygltflib")  # fmt: skip
+                  "pytest", "nbval", "hypothesis", "mypy", "playwright", "pygltflib")  # fmt: skip
 """What ``pip install .`` does not bring: the book's and the tests' extras, and pyrender
 (installed by the set-up with --no-deps)."""
 

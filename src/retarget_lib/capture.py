@@ -7,13 +7,17 @@ of a ``MOCAP_rotated`` file.
 
 * ``.txt``: IEMOCAP's ``MOCAP_rotated`` text (:func:`retarget_lib.iemocap.read_mocap`);
 * ``.c3d``: the standard binary file of optical capture, read with ``ezc3d``
-  (units from ``POINT:UNITS``, rate from ``POINT:RATE``);
+  (units from ``POINT:UNITS``, rate from ``POINT:RATE``), or with the ``c3d``
+  package where ezc3d cannot (the MIPS processor type); the labels of
+  ``POINT:LABELS``, ``LABELS2``, ... up to the points the data holds;
+  several subjects' markers (``Subject:Label``), of which ``subject=`` picks one;
 * ``.trc``: Motion Analysis's tab-separated text (units and rate from its header;
   PathFileType 3 and 4, rows that leave out their empty cells, frame numbers
   from any start, blank-separated fields; see :func:`_read_trc`);
 * ``.csv``: a header ``frame,time,<name>_x,<name>_y,<name>_z,...`` (or
   ``<name>:X`` style), one row per frame; units must be given.
 
+:func:`read_markers` reads any of them as the file has it, face or not.
 Other marker sets come in through a mapping (:func:`read_mapping`, JSON or
 TOML: their names to IEMOCAP's), and names are matched with IEMOCAP's
 spelling variants. Units (mm, cm, m) come from the file or ``units=``; a face
@@ -35,7 +39,8 @@ import json
 import struct
 import tomllib
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -151,6 +156,33 @@ def read_poses(path: str | Path, n_frames: int, names: tuple[str, ...]) -> dict[
     return out
 
 
+def subjects(names: Sequence[str]) -> list[str]:
+    """The subjects of a capture's marker ``names``: the prefixes before a colon, in order of appearance."""
+    found: dict[str, None] = {}
+    for name in names:
+        if ":" in name:
+            found.setdefault(name.strip().rsplit(":", 1)[0], None)
+    return list(found)
+
+
+def _one_subject(
+    path: Path, names: list[str], xyz: np.ndarray, subject: str | None
+) -> tuple[list[str], np.ndarray]:
+    """The markers of one subject of a capture that may hold several (``Subject:Label``)."""
+    every = subjects(names)
+    if subject is None:
+        if len(every) > 1:
+            raise CaptureError(
+                f"{path}: {len(every)} subjects ({', '.join(every)}); pick one with --subject NAME"
+            )
+        return names, xyz
+    if subject not in every:
+        held = f"its subjects are {', '.join(every)}" if every else "its labels name no subject"
+        raise CaptureError(f"{path}: --subject {subject}: {held}")
+    keep = [k for k, n in enumerate(names) if n.strip().rsplit(":", 1)[0] == subject and ":" in n]
+    return [names[k] for k in keep], xyz[:, keep]
+
+
 def _bare(name: str) -> str:
     """A marker label without blanks or a subject prefix (C3D and TRC often write ``Actor:LBRO1``)."""
     return name.strip().rsplit(":", 1)[-1]
@@ -178,6 +210,13 @@ def _to_iemocap(
             )
         index[ours] = k
     missing = [m for m in FACE_MARKERS if m not in index]
+    if len(missing) == len(FACE_MARKERS) and mapping is None:
+        shown = ", ".join(n.strip() for n in names[:8]) + (", ..." if len(names) > 8 else "")
+        raise CaptureError(
+            f"{path}: none of its {len(names)} markers ({shown or 'none'}) is one of IEMOCAP's "
+            "53 face markers: not a facial capture in IEMOCAP's layout (`retarget info` shows "
+            "what it holds; --mapping renames the markers of a face in that layout)"
+        )
     if missing:
         hint = "; give a mapping of your names to IEMOCAP's (--mapping)" if mapping is None else ""
         raise CaptureError(
@@ -196,34 +235,138 @@ def _to_iemocap(
     return out
 
 
-def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
+def _c3d_labels(path: Path, groups: Sequence[Sequence[str]], points: int) -> list[str]:
+    """The labels of a C3D's ``points`` from ``POINT:LABELS``, ``LABELS2``, ... in turn.
+
+    Capture systems often list more labels than ``POINT:USED`` (the points
+    the data holds): those past it are left out.
+    """
+    names = [str(n).strip() for group in groups for n in group]
+    if len(names) < points:
+        raise CaptureError(
+            f"{path}: POINT:LABELS (with LABELS2 ...) names {len(names)} markers, "
+            f"the data holds {points}"
+        )
+    return names[:points]
+
+
+def _ezc3d_points(path: Path) -> tuple[dict, np.ndarray]:
+    """The parameters of a C3D and its points ``(4, M, T)`` as ``ezc3d`` reads them."""
     import ezc3d
 
-    try:
-        c = ezc3d.c3d(str(path))
-    except Exception as e:  # ezc3d raises plain RuntimeErrors (or IOError) for a damaged file
-        raise CaptureError(f"{path}: not a readable C3D file ({e})") from None
-    point = c["parameters"]["POINT"]
-    names = [str(n) for n in point["LABELS"]["value"]]
-    data = np.asarray(c["data"]["points"], dtype=np.float64)  # (4, M, T)
-    if data.ndim != 3 or data.shape[1] != len(names):
-        raise CaptureError(
-            f"{path}: POINT:LABELS names {len(names)} markers, the data holds {data.shape}"
-        )
-    with path.open("rb") as f:  # ezc3d reads a cut file without a word: compare with the header
+    c = ezc3d.c3d(str(path))
+    data = np.asarray(c["data"]["points"], dtype=np.float64)  # (4, M, T), NaN where invalid
+    if data.ndim != 3:
+        raise CaptureError(f"{path}: the points are not (4, markers, frames) but {data.shape}")
+    with path.open("rb") as f:
         head = f.read(12)
-    if len(head) == 12:
-        first, last = struct.unpack("<HH", head[6:10])
-        declared = last - first + 1
-        if last < 0xFFFF and data.shape[2] < declared:
+    last = struct.unpack("<H", head[8:10])[0] if len(head) == 12 else 0
+    if last == 0xFFFF:  # more frames than the header's 16 bits count: ezc3d stops there
+        return c["parameters"], _long_points(path, c, data)
+    declared = _declared_frames(path)  # ezc3d reads a cut file without a word
+    if declared is not None and data.shape[2] < declared:
+        raise CaptureError(
+            f"{path}: truncated: POINT:FRAMES declares {declared} frames, the file holds {data.shape[2]}"
+        )
+    return c["parameters"], data
+
+
+def _declared_frames(path: Path) -> int | None:
+    """``POINT:FRAMES`` as the file writes it (ezc3d gives the frames it could read instead).
+
+    Read with the ``c3d`` package, which parses only the header and the
+    parameters here. Where the header's frame fields disagree with it, the
+    parameter counts, as both packages read the points by it.
+    """
+    import c3d
+
+    try:
+        with path.open("rb") as f, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            param = c3d.Reader(f).get("POINT:FRAMES")
+    except Exception:  # a header the c3d package cannot parse: ezc3d's reading stands
+        return None
+    if param is None:
+        return None
+    return int(param.float_value if param.bytes_per_element == 4 else param.uint16_value)
+
+
+def _package_points(path: Path) -> tuple[dict, np.ndarray]:
+    """What :func:`_ezc3d_points` gives, read with the pure-Python ``c3d`` package instead.
+
+    It reads the processor types ezc3d does not (MIPS, the big-endian SGI
+    format). The parameters are given in ezc3d's layout, as far as they
+    are read here: ``POINT`` (``LABELS``, ``LABELS2``, ..., ``RATE``,
+    ``UNITS``) and ``SUBJECTS``.
+    """
+    import c3d
+
+    params: dict[str, dict[str, dict[str, list]]] = {"POINT": {}, "SUBJECTS": {}}
+    with path.open("rb") as f, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "No analog data found in file."
+        reader = c3d.Reader(f)
+        for group, names in params.items():
+            found = reader.get(group)
+            for key in list(found.param_keys()) if found is not None else []:
+                param = found.get(key)
+                value = (
+                    [s.strip() for s in param.string_array.ravel()]
+                    if param.bytes_per_element == -1
+                    else param.float_array.ravel().tolist()
+                    if param.bytes_per_element == 4
+                    else param.int16_array.ravel().tolist()
+                    if param.bytes_per_element == 2
+                    else []
+                )
+                names[key] = {"value": value}
+        frames = [points for _, points, _ in reader.read_frames()]
+    points = np.array(frames, dtype=np.float64).reshape(
+        len(frames), -1, 5
+    )  # x, y, z, residual, cameras
+    xyz = points[..., :3]
+    xyz[points[..., 3] < 0] = np.nan  # a residual of -1 marks the point invalid
+    data = np.concatenate([xyz, points[..., 3:4]], axis=2).transpose(2, 1, 0)
+    params["POINT"].setdefault("RATE", {"value": [reader.point_rate]})
+    return params, data
+
+
+def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
+    try:
+        params, data = _ezc3d_points(path)
+    except CaptureError:
+        raise
+    except Exception as first:  # ezc3d raises RuntimeErrors (or IOError) for what it cannot read
+        try:
+            params, data = _package_points(path)
+        except Exception as second:
             raise CaptureError(
-                f"{path}: truncated: the header declares {declared} frames, the file holds {data.shape[2]}"
-            )
-        if last == 0xFFFF:  # more frames than the header's 16 bits hold: ezc3d stops at 65,535
-            data = _long_points(path, c, data)
+                f"{path}: not a readable C3D file (ezc3d: {first}; the c3d package: {second})"
+            ) from None
+    point = params["POINT"]
+    groups = [point[key]["value"] for key in _label_keys(point)]
+    names = _c3d_labels(path, groups, data.shape[1])
     units = point.get("UNITS", {}).get("value") or [None]
     rate = float(np.asarray(point["RATE"]["value"]).ravel()[0])
+    subjects = params.get("SUBJECTS", {})
+    prefixes = [str(p).strip() for p in subjects.get("LABEL_PREFIXES", {}).get("value", [])]
+    names = [_prefixed(name, prefixes) for name in names]
     return names, data[:3].transpose(2, 1, 0), rate, units[0]
+
+
+def _label_keys(point: Mapping) -> list[str]:
+    """``LABELS``, ``LABELS2``, ``LABELS3`` ... as far as the group has them."""
+    keys = ["LABELS"]
+    while f"LABELS{len(keys) + 1}" in point:
+        keys.append(f"LABELS{len(keys) + 1}")
+    return keys
+
+
+def _prefixed(name: str, prefixes: Sequence[str]) -> str:
+    """``name`` with its subject's prefix (from ``SUBJECTS:LABEL_PREFIXES``) ended by a colon."""
+    for prefix in prefixes:
+        if prefix and not prefix.endswith(":") and name.startswith(prefix):
+            return f"{prefix}:{name[len(prefix) :]}"
+    return name
 
 
 def _long_points(path: Path, c: dict, data: np.ndarray) -> np.ndarray:
@@ -418,23 +561,29 @@ def face_size(xyz: np.ndarray) -> float:
     return align.face_size(face) if len(face) else 0.0
 
 
-def read_capture(
-    path: str | Path,
-    *,
-    mapping: Mapping[str, str] | str | Path | None = None,
-    units: str | None = None,
-    fps: float | None = None,
-) -> Mocap:
-    """Read a capture into IEMOCAP's 55 markers, in millimetres (see the module).
+@dataclass(frozen=True)
+class Markers:
+    """What a capture file holds, in its own names and units (:func:`read_markers`).
 
-    Args:
-        path: a ``.txt`` (IEMOCAP), ``.c3d``, ``.trc`` or ``.csv`` file.
-        mapping: their marker names to IEMOCAP's (a dict or a JSON/TOML file).
-        units: ``"mm"``, ``"cm"`` or ``"m"``; overrides the file's (needed for CSV).
-        fps: the frame rate, where the file gives none.
+    Attributes:
+        names: the markers' labels as the file writes them (``Subject:Label`` kept).
+        xyz: ``(T, M, 3)`` in the file's units, NaN where a marker was lost.
+        fps: frames per second.
+        units: the file's own units (``None`` where it says none).
+    """
 
-    Raises:
-        CaptureError: naming the file and what is wrong with it.
+    names: tuple[str, ...]
+    xyz: np.ndarray
+    fps: float
+    units: str | None
+
+
+def read_markers(path: str | Path, *, fps: float | None = None) -> Markers:
+    """Read any capture :func:`read_capture` reads, whatever its markers: face or not, any layout.
+
+    ``fps`` gives the frame rate where the file has none (CSV without a time
+    column) and overrides the file's. Raises :class:`CaptureError` naming the
+    file and, where it can, the line.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -444,9 +593,6 @@ def read_capture(
         raise CaptureError(f"{path}: no such file")
     if path.stat().st_size == 0:
         raise CaptureError(f"{path}: the file is empty")
-    if units is not None and units not in UNITS_MM:
-        raise CaptureError(f"units must be one of {tuple(UNITS_MM)}, not {units!r}")
-    table = read_mapping(mapping) if isinstance(mapping, str | Path) else mapping
     file_units: str | None
     if suffix == ".txt":
         try:
@@ -466,13 +612,44 @@ def read_capture(
         raise CaptureError(f"{path}: the file holds no frames")
     if not rate > 0:
         raise CaptureError(f"{path}: the frame rate must be positive, got {rate}")
-    chosen = units or (file_units.strip().lower() if file_units else None)
+    units = file_units.strip().lower() if file_units and file_units.strip() else None
+    return Markers(tuple(names), xyz, float(rate), units)
+
+
+def read_capture(
+    path: str | Path,
+    *,
+    mapping: Mapping[str, str] | str | Path | None = None,
+    units: str | None = None,
+    fps: float | None = None,
+    subject: str | None = None,
+) -> Mocap:
+    """Read a capture into IEMOCAP's 55 markers, in millimetres (see the module).
+
+    Args:
+        path: a ``.txt`` (IEMOCAP), ``.c3d``, ``.trc`` or ``.csv`` file.
+        mapping: their marker names to IEMOCAP's (a dict or a JSON/TOML file).
+        units: ``"mm"``, ``"cm"`` or ``"m"``; overrides the file's (needed for CSV).
+        fps: the frame rate, where the file gives none.
+        subject: which subject's markers (labels ``Subject:Label``), where the
+            file holds several (:func:`subjects`).
+
+    Raises:
+        CaptureError: naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    if units is not None and units not in UNITS_MM:
+        raise CaptureError(f"units must be one of {tuple(UNITS_MM)}, not {units!r}")
+    table = read_mapping(mapping) if isinstance(mapping, str | Path) else mapping
+    held = read_markers(path, fps=fps)
+    chosen = units or held.units
     if chosen not in UNITS_MM:
         raise CaptureError(
             f"{path}: units {chosen!r} unknown; give them (--units mm, cm or m)"
             if chosen
             else f"{path}: the file does not say its units; give them (--units mm, cm or m)"
         )
+    names, xyz = _one_subject(path, list(held.names), held.xyz, subject)
     out = _to_iemocap(path, names, xyz, table) * UNITS_MM[chosen]
     lost = [m for i, m in enumerate(FACE_MARKERS) if np.isnan(out[:, i]).all()]
     if lost:
@@ -483,10 +660,10 @@ def read_capture(
         raise CaptureError(
             f"{path}: in {chosen} the face measures {size:.4g} mm across its markers (root-mean-square "
             f"distance from their centre), where a face measures {lo:g} to {hi:g} mm; wrong units? "
-            f"(the file says {file_units!r}; --units overrides it)"
+            f"(the file says {held.units!r}; --units overrides it)"
         )
     frame = np.arange(1, len(out) + 1, dtype=np.int64)
-    return Mocap(frame=frame, time=(frame - 1) / rate, xyz=out, names=MARKERS, fps=rate)
+    return Mocap(frame=frame, time=(frame - 1) / held.fps, xyz=out, names=MARKERS, fps=held.fps)
 
 
 def remove_head_motion(mocap: Mocap, reference: int = 0) -> Mocap:

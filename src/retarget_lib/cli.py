@@ -71,7 +71,7 @@ from .capture import (
 )
 from .export import SCALES, WeightsFileError
 from .iemocap import Mocap
-from .markers import FACE_MARKERS
+from .markers import FACE_MARKERS, MARKERS
 from .rig import Rig, RigFileError
 
 OUTPUTS = (".csv", ".glb", ".mp4")
@@ -144,7 +144,8 @@ def _write_all(
 
 def _read(args: argparse.Namespace) -> Mocap:
     """The capture as ``--mapping``, ``--units`` and ``--fps`` read it."""
-    return read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps)
+    return read_capture(args.capture, mapping=args.mapping, units=args.units, fps=args.fps,
+                        subject=args.subject)  # fmt: skip
 
 
 def _removes_head(args: argparse.Namespace) -> bool:
@@ -229,17 +230,41 @@ def _built_rig(args: argparse.Namespace, face: np.ndarray) -> tuple[Rig, Alignme
 
 
 def _info(args: argparse.Namespace) -> int:
-    mocap = _read(args)
-    lost = np.isnan(mocap.xyz).any(axis=2)
-    print(f"{args.capture}: {len(mocap)} frames at {mocap.fps:g} fps ({len(mocap) / mocap.fps:.1f} s), "
-          f"{len(FACE_MARKERS)} face markers and {len(mocap.names) - len(FACE_MARKERS)} head markers, in mm")  # fmt: skip
-    worst = np.argsort(lost.sum(axis=0))[::-1][:5]
+    """Describe any capture the command reads, face or not; then whether ``solve`` can read it."""
+    from .capture import read_markers, subjects
+
+    held = read_markers(args.capture, fps=args.fps)
+    units = args.units or held.units
+    print(f"{args.capture}: {len(held.xyz)} frames at {held.fps:g} fps "
+          f"({len(held.xyz) / held.fps:.1f} s), {len(held.names)} markers, "
+          f"in {units or 'units the file does not say'}")  # fmt: skip
+    print("markers: " + ", ".join(held.names))
+    every = subjects(held.names)
+    if every:
+        print(
+            f"subjects: {', '.join(every)}"
+            + (" (pick one with --subject)" if len(every) > 1 else "")
+        )
+    lost = np.isnan(held.xyz).any(axis=2)
+    worst = np.argsort(lost.sum(axis=0), kind="stable")[::-1][:5]
     gaps = ", ".join(
-        f"{mocap.names[i]} {100 * lost[:, i].mean():.2f} %" for i in worst if lost[:, i].any()
+        f"{held.names[i]} {100 * lost[:, i].mean():.2f} %" for i in worst if lost[:, i].any()
     )
     print(
         f"missing marker-frames: {100 * lost.mean():.2f} %" + (f" (most: {gaps})" if gaps else "")
     )
+    try:
+        mocap = _read(args)
+    except CaptureError as e:
+        print(f"layout: not one `retarget solve` reads as it is: {e}")
+        return 0
+    head = len(MARKERS) - len(FACE_MARKERS)
+    heads = int((~np.isnan(mocap.xyz[:, len(FACE_MARKERS) :]).all(axis=(0, 2))).sum())
+    layout = f"IEMOCAP's {len(FACE_MARKERS)} face markers" + (
+        f" and {heads} of its {head} head markers" if heads else ", without its head markers"
+    )
+    renamed = ", renamed by --mapping" if args.mapping else ""
+    print(f"layout: {layout}{renamed}; `retarget solve` reads it")
     return 0
 
 
@@ -435,6 +460,8 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("--mapping", type=Path, help="JSON or TOML: your marker names to IEMOCAP's")
         p.add_argument("--units", choices=tuple(UNITS_MM), help="override the file's units")
         p.add_argument("--fps", type=float, help="frame rate, where the file gives none")
+        p.add_argument("--subject", help="the subject whose markers to read (labels Subject:Label), "
+                                         "where the file holds several")  # fmt: skip
         if neutral:
             p.add_argument("--neutral-frame", type=int,
                            help="1-based frame of the actor at rest (default: nearest the median face)")  # fmt: skip
