@@ -253,6 +253,10 @@ def test_c3d_as_capture_systems_write_it(tmp_path, take):
     (tmp_path / "cut.c3d").write_bytes(whole[: len(whole) - 20 * 55 * 16])
     with pytest.raises(CaptureError, match=r"cut\.c3d: truncated: POINT:FRAMES declares 90 frames"):
         read_capture(tmp_path / "cut.c3d")
+    mips = write_raw_c3d(tmp_path / "m.c3d", short.xyz, MARKERS, 120.0, processor="mips")
+    (tmp_path / "mcut.c3d").write_bytes(mips.read_bytes()[: -20 * 55 * 16])
+    with pytest.raises(CaptureError, match=r"mcut\.c3d: truncated: POINT:FRAMES declares 90"):
+        read_capture(tmp_path / "mcut.c3d")
     (tmp_path / "text.c3d").write_text("not a C3D file\n" * 100)
     with pytest.raises(
         CaptureError, match=r"text\.c3d: not a readable C3D file \(ezc3d: .*c3d package"

@@ -320,6 +320,12 @@ def _package_points(path: Path) -> tuple[dict, np.ndarray]:
                 )
                 names[key] = {"value": value}
         frames = [points for _, points, _ in reader.read_frames()]
+    declared = params["POINT"].get("FRAMES", {}).get("value", [])
+    if declared and len(frames) < int(declared[0]) % 65536:
+        raise CaptureError(
+            f"{path}: truncated: POINT:FRAMES declares {int(declared[0]) % 65536} frames, "
+            f"the file holds {len(frames)}"
+        )
     points = np.array(frames, dtype=np.float64).reshape(
         len(frames), -1, 5
     )  # x, y, z, residual, cameras
@@ -338,6 +344,8 @@ def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
     except Exception as first:  # ezc3d raises RuntimeErrors (or IOError) for what it cannot read
         try:
             params, data = _package_points(path)
+        except CaptureError:
+            raise
         except Exception as second:
             raise CaptureError(
                 f"{path}: not a readable C3D file (ezc3d: {first}; the c3d package: {second})"
