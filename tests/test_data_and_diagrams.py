@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -10,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
-from retarget_lib import align, data, diagrams
+from retarget_lib import align, data, diagrams, source
 from retarget_lib.iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
 from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS
 
@@ -23,14 +26,17 @@ def test_retarget_data_points_at_a_release(tmp_path, monkeypatch):
         d / "EmoEvaluation" / "Ses01F_impro01.txt",
         [Turn(0.0, 0.02, "Ses01F_impro01_F000", "neu", 2, 2, 2)],
     )
-    monkeypatch.setenv(data.ENV_VAR, str(tmp_path))
+    monkeypatch.setenv(source.ENV_DATA, str(tmp_path))
     assert data.session_root() == tmp_path
-    assert not data.is_synthetic()
+    assert not data.is_synthetic() and not data.is_scanned()
+    book = data.open_book()
+    assert book.root == tmp_path and not book.synthetic
+    assert book.source.describe() == f"IEMOCAP release at {tmp_path}"
     assert [x.name for x in data.book_session()] == ["Ses01F_impro01"]
 
 
 def test_retarget_data_must_exist(tmp_path, monkeypatch):
-    monkeypatch.setenv(data.ENV_VAR, str(tmp_path / "missing"))
+    monkeypatch.setenv(source.ENV_DATA, str(tmp_path / "missing"))
     with pytest.raises(FileNotFoundError, match="RETARGET_DATA"):
         data.session_root()
 
@@ -49,16 +55,42 @@ def test_pipeline_figure_has_every_step_and_edge():
         assert section in texts
 
 
-def test_retarget_actor_names_a_known_actor(monkeypatch):
-    monkeypatch.delenv(data.ENV_ACTOR, raising=False)
-    assert data.actor() == "scan"
-    monkeypatch.setenv(data.ENV_ACTOR, "procedural")
-    assert data.actor() == "procedural"
-    monkeypatch.setenv(data.ENV_ACTOR, "puppet")
+def test_one_source_names_the_actor_and_the_profile_read_from_the_environment(monkeypatch):
+    for name in (source.ENV_ACTOR, source.ENV_PROFILE, source.ENV_DATA):
+        monkeypatch.delenv(name, raising=False)
+    assert source.book_source() == source.BookSource("scan", "book", None)
+    assert source.book_source().scanned and source.book_source().dialogs == 6
+    monkeypatch.setenv(source.ENV_ACTOR, "procedural")
+    monkeypatch.setenv(source.ENV_PROFILE, "paper")
+    chosen = source.book_source()
+    assert (chosen.actor, chosen.profile, chosen.dialogs, chosen.scanned) == (
+        "procedural",
+        "paper",
+        14,
+        False,
+    )
+    assert chosen.describe() == "synthetic actor (procedural)" and data.is_synthetic()
+    monkeypatch.setenv(source.ENV_ACTOR, "puppet")
     with pytest.raises(
         ValueError, match=r"RETARGET_ACTOR='puppet': expected one of \('procedural', 'scan'\)"
     ):
-        data.actor()
+        source.book_source()
+    monkeypatch.setenv(source.ENV_ACTOR, "scan")
+    monkeypatch.setenv(source.ENV_PROFILE, "huge")
+    with pytest.raises(ValueError, match=r"unknown profile 'huge' \(from RETARGET_PROFILE\)"):
+        source.book_source()
+    with pytest.raises(ValueError, match=r"profile 'huge': expected one of \['book', 'paper'\]"):
+        source.BookSource(profile="huge")
+
+
+def test_opening_a_session_imports_no_torch():
+    code = (
+        "import sys; from retarget_lib import data, source; "
+        "data.is_synthetic(); data.is_scanned(); source.book_source().dialogs; "
+        "assert 'torch' not in sys.modules, 'torch was imported'"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
 
 
 @pytest.fixture(scope="module")

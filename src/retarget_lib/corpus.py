@@ -37,6 +37,7 @@ from .cache import (
 )
 from .iemocap import Session
 from .rig import Rig
+from .source import BookSource, book_source
 
 BUILT_BY = ("data", "protocol")
 """The modules that build the corpus; the stored corpus's key covers them and all they import."""
@@ -73,16 +74,21 @@ def session_files(session: Session) -> list[Path]:
     return files
 
 
+def book_data(source: BookSource | None = None) -> RunData:
+    """The session of ``source`` (default: the environment's, :func:`~retarget_lib.source.book_source`),
+    cleaned and solved: once per process and source, kept on disk."""
+    return _book_data(source or book_source())
+
+
 @cache
-def book_data() -> RunData:
-    """The book's session (:mod:`retarget_lib.data`), cleaned and solved: once per process, kept on disk."""
-    root = data.session_root()
+def _book_data(source: BookSource) -> RunData:
+    root = source.root()
     path = cache_dir("corpus") / f"{_prefix()}{files_key(root)}.npz"
     stored = read(path)
     if stored is not None:
         touch(path)
         return stored
-    session = data.book_session()
+    session = data.book_session(source=source)
     rig = data.book_rig(session)
     fingerprint = content_fingerprint(root, session_files(session))
     run = RunData(protocol.Corpus.from_session(session, rig), rig, fingerprint)

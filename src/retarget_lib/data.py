@@ -1,77 +1,84 @@
 """Which motion-capture session the book reads: a real IEMOCAP release or a synthetic actor.
 
-Set ``RETARGET_DATA`` to the folder of a release (the one holding
-``Session1`` ... ``Session5``) to run the book on real data. Leave it unset
-and every chapter uses a synthetic session, generated on first use; which
-actor, ``RETARGET_ACTOR`` says:
+:mod:`retarget_lib.source` decides which (``RETARGET_DATA``,
+``RETARGET_ACTOR`` and ``RETARGET_PROFILE``, read there and nowhere else);
+this module opens what a :class:`~retarget_lib.source.BookSource` names:
 
-* ``scan`` (the default): Session 1's female scanned actor
+* the scanned actor (the default): Session 1's female scanned actor
   (:func:`retarget_lib.synth.scanned.scanned_session`), moved by 53
   ARKit-style controls, with as many dialogs as the profile records
-  (:attr:`retarget_lib.profiles.Profile.dialogs`);
-* ``procedural``: the hand-made face of
+  (:data:`retarget_lib.source.DIALOGS`);
+* the procedural actor: the hand-made face of
   :func:`retarget_lib.synth.default_session`, moved by the 14 blendshapes
-  (a comparison, and the fast data of the unit tests).
+  (a comparison, and the fast data of the unit tests);
+* a release, read as it is.
+
+:func:`open_book` is what a chapter calls first: the source, its session's
+root and the session itself, in one value.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .iemocap import Session, open_session
 from .rig import Rig
-
-ENV_VAR = "RETARGET_DATA"
-ENV_ACTOR = "RETARGET_ACTOR"
-ACTORS = ("procedural", "scan")
-"""The synthetic actors ``RETARGET_ACTOR`` may name."""
+from .source import BookSource, book_source
 
 
-def actor() -> str:
-    """The synthetic actor ``RETARGET_ACTOR`` names (default ``scan``)."""
-    chosen = os.environ.get(ENV_ACTOR) or "scan"
-    if chosen not in ACTORS:
-        raise ValueError(f"{ENV_ACTOR}={chosen!r}: expected one of {ACTORS}")
-    return chosen
-
-
-def session_root() -> Path:
-    """The root folder of the session the book uses (``RETARGET_DATA`` or the synthetic one)."""
-    given = os.environ.get(ENV_VAR)
-    if given:
-        root = Path(given).expanduser()
-        if not root.is_dir():
-            raise FileNotFoundError(f"{ENV_VAR}={given!r} is not a folder")
-        return root
-    if actor() == "scan":
-        from .profiles import profile
-        from .synth.scanned import ScannedSession, scanned_session
-
-        return scanned_session(ScannedSession(1, "F", dialogs=profile().dialogs))
-    from .synth import default_session
-
-    return default_session()
+def session_root(source: BookSource | None = None) -> Path:
+    """The root folder of the session of ``source`` (default: the environment's, :func:`book_source`)."""
+    return (source or book_source()).root()
 
 
 def is_synthetic(root: Path | None = None) -> bool:
-    """True when ``root`` (default: :func:`session_root`) holds the synthetic actor's ground truth."""
-    root = session_root() if root is None else root
+    """True when the book's source is a synthetic actor, or when the session at ``root`` is one.
+
+    A session opened from a folder of its own (``root``) is known by its
+    ground truth (``ground_truth/``), which real data lacks.
+    """
+    if root is None:
+        return book_source().synthetic
     return (root / "ground_truth").is_dir()
 
 
-def book_session(sessions: tuple[int, ...] | None = (1,)) -> Session:
+def book_session(
+    sessions: tuple[int, ...] | None = (1,), source: BookSource | None = None
+) -> Session:
     """Open the book's session. The thesis uses session 1 (its female actor); so does the default."""
-    return open_session(session_root(), sessions=sessions)
+    return open_session(session_root(source), sessions=sessions)
 
 
 def is_scanned(root: Path | None = None) -> bool:
-    """True when ``root`` (default: :func:`session_root`) is a session of a scanned actor."""
-    root = session_root() if root is None else root
+    """True when the book's source is the scanned actor, or when the session at ``root`` is one."""
+    if root is None:
+        return book_source().scanned
     return (root / "actor.json").is_file()
+
+
+@dataclass(frozen=True)
+class Book:
+    """What a chapter reads: the source, its session's root folder and the session (session 1)."""
+
+    source: BookSource
+    root: Path
+    session: Session
+
+    @property
+    def synthetic(self) -> bool:
+        """Whether the session is a synthetic actor's, with ground truth."""
+        return self.source.synthetic
+
+
+def open_book(source: BookSource | None = None) -> Book:
+    """The book's source (default: the environment's), its root and its session 1, opened once."""
+    chosen = source or book_source()
+    root = chosen.root()
+    return Book(chosen, root, open_session(root, sessions=(1,)))
 
 
 def book_rig(session: Session | None = None) -> Rig:

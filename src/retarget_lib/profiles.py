@@ -23,15 +23,13 @@ the same networks at about a third of the cost.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, replace
 from typing import Any
 
 from .markers import BLENDSHAPES, input_features
 from .rnn import RNNConfig
 from .rnn.batched import window_flops
-
-ENV_PROFILE = "RETARGET_PROFILE"
+from .source import ENV_PROFILE, book_source
 
 
 @dataclass(frozen=True)
@@ -53,11 +51,9 @@ class Profile:
             on the synthetic sessions: with IEMOCAP's label shares, an
             actor's rarest expression in an hour (for Session 1's woman,
             happy) holds fewer than 20 000 distinct 11-frame windows.
-        dialogs: how many dialogs the scanned actor records (IEMOCAP has 14
-            per actor, about an hour). ``book`` records 6 (about 27 minutes):
-            enough for every expression's test sequence and training pool,
-            while a fresh clone generates, cleans and solves it in well under
-            a minute.
+
+    How many dialogs the scanned actor records under a profile is the data's
+    business, not the networks': :data:`retarget_lib.source.DIALOGS`.
     """
 
     name: str
@@ -68,7 +64,6 @@ class Profile:
     batch: float
     ablation_blendshapes: tuple[str, ...] = BLENDSHAPES
     windows_at_most: bool = False
-    dialogs: int = 14
 
     def scale(self, config: RNNConfig) -> RNNConfig:
         """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
@@ -92,7 +87,7 @@ expression (all 53 markers), the mouth, the eyes and the brows."""
 
 PROFILES: dict[str, Profile] = {
     "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5,
-                    ablation_blendshapes=ABLATION_SUBSET, dialogs=6),
+                    ablation_blendshapes=ABLATION_SUBSET),
     "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0,
                      windows_at_most=True),
 }  # fmt: skip
@@ -100,8 +95,9 @@ PROFILES: dict[str, Profile] = {
 
 
 def profile(name: str | None = None) -> Profile:
-    """The profile called ``name``, or the one ``RETARGET_PROFILE`` names (default ``book``)."""
-    chosen = name or os.environ.get(ENV_PROFILE) or "book"
+    """The profile called ``name``, or the one ``RETARGET_PROFILE`` names (default ``book``,
+    :func:`retarget_lib.source.book_source`)."""
+    chosen = name or book_source().profile
     if chosen not in PROFILES:
         raise ValueError(
             f"unknown profile {chosen!r} (from {ENV_PROFILE} or the argument); "
