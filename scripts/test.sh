@@ -96,7 +96,7 @@ read -r -a one_thread < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --one-t
 # otherwise fight over both), each test file on one worker in its order but for
 # the tests marked alone, the files with slow tests first (tests/conftest.py).
 stage "unit tests, with branch coverage" env "${one_thread[@]}" COVERAGE_FILE="$ROOT/_build/.coverage" \
-    "$VENV/bin/pytest" -q -p no:cacheprovider -n 2 --dist loadgroup --cov=retarget_lib \
+    "$VENV/bin/pytest" -q -p no:cacheprovider -n 2 --dist loadgroup --no-loadscope-reorder --cov=retarget_lib \
     --cov-branch --cov-report= --ignore=tests/browser --durations=25 \
     --junitxml="$ROOT/_build/unit-junit.xml" tests
 stage "mypy, run beside the unit tests" mypy_verdict

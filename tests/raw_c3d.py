@@ -78,6 +78,7 @@ def write_raw_c3d(
     labels2_from: int | None = None,
     subjects: Sequence[str] = (),
     invalid: np.ndarray | None = None,
+    scalars: bool = False,
 ) -> Path:
     """Write ``xyz (T, M, 3)`` as a C3D file of ``labels`` (as many as M or more), and return ``path``.
 
@@ -86,7 +87,9 @@ def write_raw_c3d(
     frame fields; ``labels2_from`` puts the labels from that one on in
     ``POINT:LABELS2``; ``subjects`` writes a ``SUBJECTS`` group whose label
     prefixes are ``<name>:``; ``invalid (T, M)`` marks points invalid
-    (residual -1; NaN in ``xyz`` does too).
+    (residual -1; NaN in ``xyz`` does too). ``scalars`` writes ``POINT:USED``,
+    ``FRAMES``, ``SCALE``, ``RATE`` and ``DATA_START`` without dimensions, as
+    most writers do, instead of as one-element arrays.
     """
     t, m, _ = xyz.shape
     lost = np.isnan(xyz).any(axis=2) if invalid is None else invalid | np.isnan(xyz).any(axis=2)
@@ -117,6 +120,8 @@ def write_raw_c3d(
                 name, value = param
                 value = [data_start] if name == "DATA_START" else value
                 kind, dims, data = _value(value, processor)
+                if scalars and name in ("USED", "FRAMES", "SCALE", "RATE", "DATA_START"):
+                    dims = ()
                 out += _record(name, gid, kind, dims, data, processor, last)
         return out
 

@@ -149,8 +149,6 @@ def test_trc_as_capture_systems_write_it(tmp_path, take):
     want[10] = np.nan
     rows[11] = "\t".join(rows[11].split("\t")[:-3])
     want[11, -1] = np.nan
-    rows[12] = "\t".join(rows[12].split("\t")[:-5])  # a marker cut inside its three cells
-    want[12, -2:] = np.nan
     variants = {
         "dropped.trc": "\n".join(header + rows) + "\n",
         "crlf.trc": "\r\n".join(header + rows) + "\r\n",
@@ -186,13 +184,18 @@ def test_trc_as_capture_systems_write_it(tmp_path, take):
 @pytest.mark.parametrize(
     ("lines", "message"),
     [
-        (lambda h, r: [*h, *r, "", "end of take"], r"bad\.trc, line 727: could not convert"),
-        (lambda h, r: [*h, *r, "end of take"], r"bad\.trc, line 726: could not convert"),
+        (lambda h, r: [*h, *r, "", "end of take"], r"bad\.trc, line 727: not a frame \('end of"),
+        (lambda h, r: [*h, *r, "end of take"], r"bad\.trc, line 726: not a frame"),
         (
             lambda h, r: [*h, *r[:5], "", *r[5:]],
             r"bad\.trc, line 11: a blank line among the frames",
         ),
         (lambda h, r: [*h, *r[:3], r[3] + "\t1.0"], r"bad\.trc, line 9: 168 fields, expected"),
+        # a row cut inside a marker's three cells (a file cut short, most likely)
+        (lambda h, r: [*h, *r[:3], "\t".join(r[3].split("\t")[:-2])], r"line 9: 165 fields"),
+        # without tabs a row must hold every marker: a lost one would shift the rest
+        (lambda h, r: [*h, " ".join(r[0].split("\t")[:-3])], r"line 6: 164 fields.*without tabs"),
+        (lambda h, r: [*h, "nan\t" + r[0].split("\t", 1)[1]], r"line 6: frame number 'nan' is not"),
         (lambda h, r: [*h, r[1], r[0]], r"bad\.trc, line 7: frame number 1 after frame 2"),
         (lambda h, r: [*h, *r[:100]], r"bad\.trc: truncated: the header declares 720 frames"),
         (lambda h, r: [h[0].replace("\t4\t", "\t2\t"), *h[1:], *r], r"line 1: PathFileType 2"),
@@ -212,11 +215,11 @@ def test_a_trc_that_cannot_be_trusted_is_refused_by_its_line(tmp_path, take, lin
 
 
 @pytest.mark.parametrize("processor", ["intel", "dec", "mips"])
-@pytest.mark.parametrize("scale", [-1.0, 0.01])
-def test_c3d_of_every_processor_and_storage_reads_alike(tmp_path, take, processor, scale):
+@pytest.mark.parametrize(("scale", "scalars"), [(-1.0, False), (0.01, False), (-1.0, True)])
+def test_c3d_of_every_processor_and_storage_reads_alike(tmp_path, take, processor, scale, scalars):
     short = take.take(slice(0, 90))
     path = write_raw_c3d(tmp_path / "t.c3d", short.xyz, MARKERS, 120.0, processor=processor,
-                         scale=scale)  # fmt: skip
+                         scale=scale, scalars=scalars)  # fmt: skip
     got = read_capture(path)
     np.testing.assert_allclose(
         got.xyz, short.xyz, atol=0.006 if scale > 0 else 1e-4, equal_nan=True
@@ -295,6 +298,16 @@ def test_two_subjects_in_one_c3d(tmp_path, take):
         "layout: IEMOCAP's 53 face markers and 2 of its 2 head markers; `retarget solve` reads it"
         in chosen.stdout
     )
+
+
+def test_a_subjects_prefix_is_ended_by_a_colon_once():
+    from retarget_lib.capture import _prefixed
+
+    assert _prefixed("AliceLBRO1", ["Alice"]) == "Alice:LBRO1"
+    assert _prefixed("Alice:LBRO1", ["Alice"]) == "Alice:LBRO1"  # already there
+    assert _prefixed("Alice:LBRO1", ["Alice:"]) == "Alice:LBRO1"
+    assert _prefixed("ABX", ["A", "AB"]) == "AB:X"  # the longest prefix counts
+    assert _prefixed("LBRO1", ["Bob"]) == "LBRO1"
 
 
 def test_info_describes_a_capture_that_is_not_a_face(tmp_path):
@@ -451,7 +464,7 @@ def test_bad_input_exits_2_and_leaves_no_output(tmp_path, take):
     lines = _trc_lines(tmp_path / "take.trc", take)
     (tmp_path / "junk.trc").write_text("\n".join([*lines, "", "exported by hand"]) + "\n")
     done = _retarget("solve", str(tmp_path / "junk.trc"), "-o", str(out))
-    assert done.returncode == 2 and f"junk.trc, line {len(lines) + 2}: could not" in done.stderr
+    assert done.returncode == 2 and f"junk.trc, line {len(lines) + 2}: not a frame" in done.stderr
     assert not out.exists() and not list(tmp_path.glob(".x.csv*"))
     assert _retarget("--help").returncode == 0
 
@@ -581,6 +594,35 @@ def test_live_link_face_files_as_the_app_writes_them(tmp_path):
     )
     with pytest.raises(WeightsFileError, match=r"lost\.csv: the app lost the face in every frame"):
         read_weights_csv(tmp_path / "lost.csv")
+
+
+def test_live_link_face_files_of_before_and_the_apps_rotations(tmp_path):
+    from retarget_lib.export import LIVE_LINK_SHAPES
+
+    assert LIVE_LINK_FACE[LIVE_LINK_SHAPES - 1] == "TongueOut"
+    lines, controls = _app_take(tmp_path, rows=150)
+    rows = [r.split(",") for r in lines[1:]]
+    for r in rows:  # the head turned: its rotations are negative, and not weights
+        r[2 + LIVE_LINK_FACE.index("HeadYaw")] = "-0.3"
+    (tmp_path / "turned.csv").write_text("\n".join([lines[0], *(",".join(r) for r in rows)]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing clipped
+        np.testing.assert_allclose(
+            read_weights_csv(tmp_path / "turned.csv")[1], controls, atol=1e-8
+        )
+    # this library's files of before: frames counted at the take's own rate (30 here)
+    old = [lines[0]] + [
+        f"00:00:{k // 30:02d}:{k % 30:02d}.000," + r.split(",", 1)[1]
+        for k, r in enumerate(lines[1:91])
+    ]
+    (tmp_path / "old.csv").write_text("\n".join(old))
+    time, _, _ = read_weights_csv(tmp_path / "old.csv")
+    np.testing.assert_allclose(time, np.arange(90) / 30, atol=1e-9)
+    thesis = write_weights_csv(tmp_path / "w.csv", np.arange(4) / 120, np.full((4, 14), 0.5))
+    text = thesis.read_text().splitlines()
+    (tmp_path / "back.csv").write_text("\n".join([text[0], text[1], text[3], text[2], text[4]]))
+    with pytest.raises(WeightsFileError, match=r"back\.csv, line 4: its time does not come after"):
+        read_weights_csv(tmp_path / "back.csv")
 
 
 def test_timecodes_count_sixty_a_second_from_the_start_given():

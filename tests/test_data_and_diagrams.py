@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
-from retarget_lib import align, data, diagrams, source
+from retarget_lib import align, data, diagrams, profiles, source
 from retarget_lib.iemocap import Mocap, Turn, write_emo_evaluation, write_mocap
 from retarget_lib.markers import BLENDSHAPES, FACE_MARKERS
 
@@ -81,6 +81,12 @@ def test_one_source_names_the_actor_and_the_profile_read_from_the_environment(mo
         source.book_source()
     with pytest.raises(ValueError, match=r"profile 'huge': expected one of \['book', 'paper'\]"):
         source.BookSource(profile="huge")
+    monkeypatch.setenv(source.ENV_PROFILE, "paper")
+    monkeypatch.setenv(source.ENV_DATA, "/no/such/release")  # the profile alone does not need it
+    assert source.profile_name() == "paper" == profiles.profile().name
+    assert set(source.DIALOGS) == set(
+        profiles.PROFILES
+    )  # a profile sizes both the data and the RNN
 
 
 def test_opening_a_session_imports_no_torch():

@@ -42,6 +42,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -308,17 +309,7 @@ def _package_points(path: Path) -> tuple[dict, np.ndarray]:
         for group, names in params.items():
             found = reader.get(group)
             for key in list(found.param_keys()) if found is not None else []:
-                param = found.get(key)
-                value = (
-                    [s.strip() for s in param.string_array.ravel()]
-                    if param.bytes_per_element == -1
-                    else param.float_array.ravel().tolist()
-                    if param.bytes_per_element == 4
-                    else param.int16_array.ravel().tolist()
-                    if param.bytes_per_element == 2
-                    else []
-                )
-                names[key] = {"value": value}
+                names[key] = {"value": _package_values(found.get(key))}
         frames = [points for _, points, _ in reader.read_frames()]
     declared = params["POINT"].get("FRAMES", {}).get("value", [])
     if declared and len(frames) < int(declared[0]) % 65536:
@@ -334,6 +325,25 @@ def _package_points(path: Path) -> tuple[dict, np.ndarray]:
     data = np.concatenate([xyz, points[..., 3:4]], axis=2).transpose(2, 1, 0)
     params["POINT"].setdefault("RATE", {"value": [reader.point_rate]})
     return params, data
+
+
+def _package_values(param: Any) -> list:
+    """A parameter of the ``c3d`` package as a list: strings, floats or integers.
+
+    A parameter without dimensions is a single value (writers store
+    ``POINT:USED``, ``RATE``, ``SCALE`` so); one string has one dimension.
+    """
+    kind, dims = param.bytes_per_element, param.dimensions
+    if kind == -1:
+        if len(dims) < 2:
+            return [param.string_value.strip()]
+        return [s.strip() for s in param.string_array.ravel()]
+    if kind not in (1, 2, 4):
+        return []
+    name = {4: "float", 2: "int16", 1: "int8"}[kind]  # the package reads each kind by its name
+    if not dims:
+        return [getattr(param, f"{name}_value")]
+    return getattr(param, f"{name}_array").ravel().tolist()
 
 
 def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
@@ -355,9 +365,11 @@ def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
     names = _c3d_labels(path, groups, data.shape[1])
     units = point.get("UNITS", {}).get("value") or [None]
     rate = float(np.asarray(point["RATE"]["value"]).ravel()[0])
-    subjects = params.get("SUBJECTS", {})
-    prefixes = [str(p).strip() for p in subjects.get("LABEL_PREFIXES", {}).get("value", [])]
-    names = [_prefixed(name, prefixes) for name in names]
+    group = params.get("SUBJECTS", {})
+    prefixes = [str(p).strip() for p in group.get("LABEL_PREFIXES", {}).get("value", [])]
+    uses = group.get("USES_PREFIXES", {}).get("value", [1])
+    if uses and int(np.asarray(uses).ravel()[0]) != 0:  # 0: the labels carry no prefix
+        names = [_prefixed(name, prefixes) for name in names]
     return names, data[:3].transpose(2, 1, 0), rate, units[0]
 
 
@@ -370,10 +382,15 @@ def _label_keys(point: Mapping) -> list[str]:
 
 
 def _prefixed(name: str, prefixes: Sequence[str]) -> str:
-    """``name`` with its subject's prefix (from ``SUBJECTS:LABEL_PREFIXES``) ended by a colon."""
-    for prefix in prefixes:
-        if prefix and not prefix.endswith(":") and name.startswith(prefix):
-            return f"{prefix}:{name[len(prefix) :]}"
+    """``name`` with its subject's prefix (from ``SUBJECTS:LABEL_PREFIXES``) ended by a colon.
+
+    The longest prefix that starts ``name`` counts; a name that already has
+    the colon is kept as it is.
+    """
+    for prefix in sorted((p for p in prefixes if p), key=len, reverse=True):
+        if name.startswith(prefix):
+            rest = name[len(prefix) :]
+            return name if prefix.endswith(":") or rest.startswith(":") else f"{prefix}:{rest}"
     return name
 
 
@@ -474,14 +491,30 @@ def _read_trc(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
             blank = blank or number
             continue
         cells = [c.strip() for c in _trc_cells(line)]
-        if len(cells) < 2 or any(cells[width:]):
+        while len(cells) > width and not cells[-1]:  # empty cells after the last marker's
+            cells.pop()
+        # A row may stop after a whole marker (the empty cells of the lost markers after it
+        # left out); with blanks between the fields, lost markers cannot be told apart at all,
+        # so such a row holds every marker or none.
+        try:
+            float(cells[0])
+        except ValueError:
+            raise CaptureError(
+                f"{path}, line {number}: not a frame ({line.strip()[:40]!r}): a frame's row "
+                "starts with its number"
+            ) from None
+        whole = (len(cells) - 2) % 3 == 0 and ("\t" in line or len(cells) in (2, width))
+        if len(cells) < 2 or len(cells) > width or not whole:
             raise CaptureError(
                 f"{path}, line {number}: {len(cells)} fields, expected the frame number, the "
-                f"time and up to {width - 2} coordinates ({len(names)} markers)"
+                f"time and three coordinates for each of up to {len(names)} markers"
+                + ("" if "\t" in line else " (all of them, in a file without tabs)")
             )
         try:
             frame = float(cells[0])
             coords = [float(v) if v else np.nan for v in cells[2:width]]
+            if not np.isfinite(frame):
+                raise ValueError(f"frame number {cells[0]!r} is not a number")
         except ValueError as e:
             raise CaptureError(f"{path}, line {number}: {e}") from None
         if frame != int(frame) or (frames and frame <= frames[-1]):

@@ -530,7 +530,9 @@ def parser() -> argparse.ArgumentParser:
     render.add_argument("weights", type=Path,
                         help="CSV written by `retarget solve` (its 14 weights or Live Link Face's layout)")  # fmt: skip
     render.add_argument("--character", choices=CHARACTERS, default="scan", help="default scan")
-    render.add_argument("--fps", type=float, help="frame rate of a Live Link Face timecode")
+    render.add_argument("--fps", type=float,
+                        help="the frames a second a Live Link Face timecode counts (default: the "
+                             "app's 60, or an older file's own)")  # fmt: skip
     output_options(render)
     render.set_defaults(run=_render)
     return top

@@ -68,9 +68,9 @@ def read_weights_csv(
     split control taking its ARKit shape's value). A Live Link Face
     timecode counts frames on the app's base of 60 a second (``FF`` from 00
     to 59, the part of a frame after the dot), whatever the take's rate; a
-    file whose frame numbers pass 59 counts them at one more than its
-    largest (as this library wrote them before it followed the app); ``fps``
-    overrides both.
+    file this library wrote before it followed the app counts them at the
+    take's own rate (:func:`_timecode_base` tells them apart); ``fps``
+    gives the base instead.
 
     Live Link Face files are read as the app writes them: either spelling
     of the count's column (``BlendShapeCount``, ``BlendshapeCount``); a row
@@ -118,36 +118,61 @@ def read_weights_csv(
     if not np.isfinite(values[tracked]).all():
         raise WeightsFileError(f"{path}: the weights must be finite numbers")
     if live_link:
-        largest = float(stamp[:, 1].max() // 1)
-        rate = fps or (largest + 1 if largest >= LIVE_LINK_FPS else LIVE_LINK_FPS)
+        rate = fps or _timecode_base(stamp)
         time = stamp[:, 0] + stamp[:, 1] / rate
-        if np.any(np.diff(time) <= 0):
-            back = int(np.argmax(np.diff(time) <= 0)) + 3  # the file's line of the row
-            raise WeightsFileError(
-                f"{path}, line {back}: its timecode does not come after the one before"
-            )
-        kept = values[tracked]
+        shapes = values[:, :LIVE_LINK_SHAPES]  # the rotations after them may be negative
+        kept = shapes[tracked]
         if kept.min() < -LIVE_LINK_SLACK or kept.max() > 1.0 + LIVE_LINK_SLACK:
             raise WeightsFileError(
                 f"{path}: weights must lie in 0-1 (those up to {LIVE_LINK_SLACK} beyond are clipped)"
             )
-        outside = (values < 0.0) | (values > 1.0)
+        outside = (shapes < 0.0) | (shapes > 1.0)
         if outside.any():
             warnings.warn(
                 f"{path}: {int(outside.sum())} values in {int(outside.any(axis=1).sum())} frames "
                 "lay just outside 0-1 and were clipped",
                 stacklevel=2,
             )
-            values = np.clip(values, 0.0, 1.0)
+            values[:, :LIVE_LINK_SHAPES] = np.clip(shapes, 0.0, 1.0)
         values = live_link_controls(values)
         names = ARKIT_NAMES
     else:
         time = stamp[:, 0]
         values = values / (100.0 if values.max() > 1.0 else 1.0)
         names = BLENDSHAPES
+    if np.any(np.diff(time) <= 0):
+        back = int(np.argmax(np.diff(time) <= 0)) + 3  # the file's line of the row
+        what = "timecode" if live_link else "time"
+        raise WeightsFileError(
+            f"{path}, line {back}: its {what} does not come after the one before"
+        )
     if np.nanmin(values) < 0 or np.nanmax(values) > 1.0:
         raise WeightsFileError(f"{path}: weights must lie in 0-1 (or 0-100 for Unity's scale)")
     return time, values, names
+
+
+def _timecode_base(stamp: np.ndarray) -> float:
+    """The rate at which a Live Link Face file's timecodes count frames: the app's 60, or an old one's.
+
+    ``stamp`` is ``(T, 2)``: whole seconds, then frames into the second.
+    This library once counted frames at the take's own rate, ``00`` up to
+    one below it, in whole frames. A file whose frame numbers pass 59 is
+    read so; so is one whose every complete second holds its frames 0 to
+    n - 1, each once, for n under 60 (the app writes a 30 fps take's frames
+    as 0, 2, 4, ..., and a faster take's with fractions).
+    """
+    largest = float(stamp[:, 1].max() // 1)
+    if largest >= LIVE_LINK_FPS:
+        return largest + 1
+    frames = stamp[:, 1]
+    seconds = np.unique(stamp[:, 0])
+    complete = seconds[1:-1]  # the first and the last second of a take may be cut
+    if len(complete) and np.all(frames == np.floor(frames)):
+        counts = [np.sort(frames[stamp[:, 0] == sec]) for sec in complete]
+        n = len(counts[0])
+        if n < LIVE_LINK_FPS and all(np.array_equal(c, np.arange(n)) for c in counts):
+            return float(n)
+    return LIVE_LINK_FPS
 
 
 def fill_untracked(time: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, int]:
@@ -211,6 +236,9 @@ LIVE_LINK_FACE: tuple[str, ...] = (
 )  # fmt: skip
 """The columns of a Live Link Face CSV after ``Timecode`` and ``BlendshapeCount``: ARKit's 52
 shapes in the app's order, then the head's and the eyes' rotations (61 in all)."""
+
+LIVE_LINK_SHAPES = 52
+"""Live Link Face's columns that are ARKit's shapes (the first 52; the rotations follow)."""
 
 LIVE_LINK_FPS = 60.0
 """The base on which Live Link Face's timecodes count frames, whatever the take's rate."""

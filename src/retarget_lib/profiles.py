@@ -29,7 +29,7 @@ from typing import Any
 from .markers import BLENDSHAPES, input_features
 from .rnn import RNNConfig
 from .rnn.batched import window_flops
-from .source import ENV_PROFILE, book_source
+from .source import ENV_PROFILE, profile_name
 
 
 @dataclass(frozen=True)
@@ -96,8 +96,8 @@ PROFILES: dict[str, Profile] = {
 
 def profile(name: str | None = None) -> Profile:
     """The profile called ``name``, or the one ``RETARGET_PROFILE`` names (default ``book``,
-    :func:`retarget_lib.source.book_source`)."""
-    chosen = name or book_source().profile
+    :func:`retarget_lib.source.profile_name`)."""
+    chosen = name or profile_name()
     if chosen not in PROFILES:
         raise ValueError(
             f"unknown profile {chosen!r} (from {ENV_PROFILE} or the argument); "

@@ -67,11 +67,7 @@ class BookSource:
         actor = environ.get(ENV_ACTOR) or "scan"
         if actor not in ACTORS:
             raise ValueError(f"{ENV_ACTOR}={actor!r}: expected one of {ACTORS}")
-        profile = environ.get(ENV_PROFILE) or "book"
-        if profile not in DIALOGS:
-            raise ValueError(
-                f"unknown profile {profile!r} (from {ENV_PROFILE}); expected one of {sorted(DIALOGS)}"
-            )
+        profile = profile_name(environ)
         given = environ.get(ENV_DATA)
         release = None
         if given:
@@ -114,6 +110,16 @@ class BookSource:
             if self.synthetic
             else f"IEMOCAP release at {self.release}"
         )
+
+
+def profile_name(environ: Mapping[str, str] = os.environ) -> str:
+    """The profile ``RETARGET_PROFILE`` names (default ``book``), without the rest of the source."""
+    profile = environ.get(ENV_PROFILE) or "book"
+    if profile not in DIALOGS:
+        raise ValueError(
+            f"unknown profile {profile!r} (from {ENV_PROFILE}); expected one of {sorted(DIALOGS)}"
+        )
+    return profile
 
 
 def book_source() -> BookSource:
