@@ -80,7 +80,7 @@ ALONE = "alone"
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Groups for the test command's workers (``pytest -n 2 --dist loadgroup``), longest first.
+    """Groups for the test command's workers (``-n 2 --dist loadgroup --no-loadscope-reorder``).
 
     Each file's tests run on one worker in their order (a file's tests may share
     a module fixture or read what an earlier one wrote), but for those marked
