@@ -85,13 +85,18 @@ rm -rf "$RETARGET_CACHE"
 mkdir -p "$RETARGET_CACHE"
 stage "set-up" bash "$ROOT/scripts/setup.sh" --browser
 lint
-# mypy (one core, half a minute from a fresh clone) runs beside the unit tests; its
-# verdict is a stage of its own after them.
+# mypy (one core, half a minute from a fresh clone) runs beside the session's build and
+# the unit tests; its verdict is a stage of its own after them.
 mkdir -p "$ROOT/_build"
 "$VENV/bin/mypy" src > "$ROOT/_build/mypy.log" 2>&1 &
 mypy_pid=$!
 mypy_verdict() { local rc=0; wait "$mypy_pid" || rc=$?; cat "$ROOT/_build/mypy.log"; return "$rc"; }
 read -r -a one_thread < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --one-thread)
+# The book's session and its corpus, which the chapters and the tests of the retarget
+# command read, are built first (on one core, beside mypy), so that two tests on the
+# two workers do not both build them.
+stage "the session and its corpus, beside mypy" env "${one_thread[@]}" "$VENV/bin/python" -c \
+    "from retarget_lib.corpus import book_data; book_data()"
 # Two workers, one thread each (most tests use one core; torch and BLAS would
 # otherwise fight over both), each test file on one worker in its order but for
 # the tests marked alone, the files with slow tests first (tests/conftest.py).
@@ -99,7 +104,7 @@ stage "unit tests, with branch coverage" env "${one_thread[@]}" COVERAGE_FILE="$
     "$VENV/bin/pytest" -q -p no:cacheprovider -n 2 --dist loadgroup --no-loadscope-reorder --cov=retarget_lib \
     --cov-branch --cov-report= --ignore=tests/browser --durations=25 \
     --junitxml="$ROOT/_build/unit-junit.xml" tests
-stage "mypy, run beside the unit tests" mypy_verdict
+stage "mypy, run beside the session and the unit tests" mypy_verdict
 stage "core coverage floor" "$VENV/bin/python" "$ROOT/scripts/core_coverage.py" --data "$ROOT/_build/.coverage"
 mapfile -t plain < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --lane 1)
 mapfile -t rnn < <("$VENV/bin/python" "$ROOT/scripts/chapters.py" --lane 2)
@@ -137,7 +142,6 @@ both_nbval() {
     cat "$ROOT/_build/nbval-rnn.log"
     [ "$plain_rc" -eq 0 ] && [ "$rnn_rc" -eq 0 ]
 }
-stage "the session and its corpus" "$VENV/bin/python" -c "from retarget_lib.corpus import book_data; book_data()"
 stage "nbval (${#plain[@]} chapters, and ${#rnn[@]} as another machine would)" both_nbval
 book_and_its_pages() {
     "$VENV/bin/jupyter-book" build . --builder html --warningiserror --nitpick --keep-going --quiet &&

@@ -84,9 +84,9 @@ def test_one_source_names_the_actor_and_the_profile_read_from_the_environment(mo
     monkeypatch.setenv(source.ENV_PROFILE, "paper")
     monkeypatch.setenv(source.ENV_DATA, "/no/such/release")  # the profile alone does not need it
     assert source.profile_name() == "paper" == profiles.profile().name
-    assert set(source.DIALOGS) == set(
-        profiles.PROFILES
-    )  # a profile sizes both the data and the RNN
+    # a profile sizes both the data and the networks, and the records' keys hold its dialogs
+    assert set(source.DIALOGS) == set(profiles.PROFILES)
+    assert all(p.dialogs == source.DIALOGS[name] for name, p in profiles.PROFILES.items())
 
 
 def test_opening_a_session_imports_no_torch():

@@ -29,7 +29,7 @@ from typing import Any
 from .markers import BLENDSHAPES, input_features
 from .rnn import RNNConfig
 from .rnn.batched import window_flops
-from .source import ENV_PROFILE, profile_name
+from .source import DIALOGS, ENV_PROFILE, profile_name
 
 
 @dataclass(frozen=True)
@@ -51,9 +51,11 @@ class Profile:
             on the synthetic sessions: with IEMOCAP's label shares, an
             actor's rarest expression in an hour (for Session 1's woman,
             happy) holds fewer than 20 000 distinct 11-frame windows.
-
-    How many dialogs the scanned actor records under a profile is the data's
-    business, not the networks': :data:`retarget_lib.source.DIALOGS`.
+        dialogs: how many dialogs the scanned actor records under this profile
+            (:data:`retarget_lib.source.DIALOGS`, where the data's side reads
+            it without the networks' modules). It stays a field, and so part
+            of every record's key, so that the results store's records keep
+            their names.
     """
 
     name: str
@@ -64,6 +66,7 @@ class Profile:
     batch: float
     ablation_blendshapes: tuple[str, ...] = BLENDSHAPES
     windows_at_most: bool = False
+    dialogs: int = DIALOGS["paper"]
 
     def scale(self, config: RNNConfig) -> RNNConfig:
         """``config`` (at the thesis's sizes) at this profile's sizes; rounded, at least 1."""
@@ -87,7 +90,7 @@ expression (all 53 markers), the mouth, the eyes and the brows."""
 
 PROFILES: dict[str, Profile] = {
     "book": Profile("book", 1_000, hidden=0.08, first_iterations=0.03, second_iterations=0.04, batch=0.5,
-                    ablation_blendshapes=ABLATION_SUBSET),
+                    ablation_blendshapes=ABLATION_SUBSET, dialogs=DIALOGS["book"]),
     "paper": Profile("paper", 20_000, hidden=1.0, first_iterations=1.0, second_iterations=1.0, batch=1.0,
                      windows_at_most=True),
 }  # fmt: skip
