@@ -264,11 +264,6 @@ def _ezc3d_points(path: Path) -> tuple[dict, np.ndarray]:
     last = struct.unpack("<H", head[8:10])[0] if len(head) == 12 else 0
     if last == 0xFFFF:  # more frames than the header's 16 bits count: ezc3d stops there
         return c["parameters"], _long_points(path, c, data)
-    declared = _declared_frames(path)  # ezc3d reads a cut file without a word
-    if declared is not None and data.shape[2] < declared:
-        raise CaptureError(
-            f"{path}: truncated: POINT:FRAMES declares {declared} frames, the file holds {data.shape[2]}"
-        )
     return c["parameters"], data
 
 
@@ -311,12 +306,6 @@ def _package_points(path: Path) -> tuple[dict, np.ndarray]:
             for key in list(found.param_keys()) if found is not None else []:
                 names[key] = {"value": _package_values(found.get(key))}
         frames = [points for _, points, _ in reader.read_frames()]
-    declared = params["POINT"].get("FRAMES", {}).get("value", [])
-    if declared and len(frames) < int(declared[0]) % 65536:
-        raise CaptureError(
-            f"{path}: truncated: POINT:FRAMES declares {int(declared[0]) % 65536} frames, "
-            f"the file holds {len(frames)}"
-        )
     points = np.array(frames, dtype=np.float64).reshape(
         len(frames), -1, 5
     )  # x, y, z, residual, cameras
@@ -354,12 +343,15 @@ def _read_c3d(path: Path) -> tuple[list[str], np.ndarray, float, str | None]:
     except Exception as first:  # ezc3d raises RuntimeErrors (or IOError) for what it cannot read
         try:
             params, data = _package_points(path)
-        except CaptureError:
-            raise
         except Exception as second:
             raise CaptureError(
                 f"{path}: not a readable C3D file (ezc3d: {first}; the c3d package: {second})"
             ) from None
+    declared = _declared_frames(path)  # both packages read a file cut short without a word
+    if declared is not None and data.shape[2] < declared:
+        raise CaptureError(
+            f"{path}: truncated: POINT:FRAMES declares {declared} frames, the file holds {data.shape[2]}"
+        )
     point = params["POINT"]
     groups = [point[key]["value"] for key in _label_keys(point)]
     names = _c3d_labels(path, groups, data.shape[1])
